@@ -1,0 +1,159 @@
+//! `bench sim`: simulation speed, and in the same run a bare-physics baseline (the same
+//! rapier bodies steered toward each other, no game logic), to show what the game costs.
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use bevy::prelude::*;
+use bevy_rapier2d::prelude::*;
+use serde::Serialize;
+
+use crate::scenario::Scenario;
+use crate::sim::spawn::{self, Layout};
+use crate::sim::{GameLoop, GameLoopPlugin, GameLoopSet, PhysicsPlugin, Simulation, EpisodeStart, SimRng};
+
+#[derive(Debug, Clone, Serialize)]
+pub struct SimBenchReport {
+    pub scenario: String,
+    /// Summed over threads; one agent step = `step_mul` game loops.
+    pub agent_steps_per_s: f64,
+    pub game_loops_per_s: f64,
+    pub baseline_agent_steps_per_s: f64,
+    /// Simulation cost per loop divided by bare-physics cost per loop.
+    pub cost_ratio: f64,
+    /// Units on the field at the start of an episode (both sides).
+    pub units: u32,
+    pub threads: usize,
+    pub step_mul: u32,
+}
+
+/// Runs `threads` independent simulations for `seconds`, then the baseline for as long.
+pub fn bench_sim(scenario: &Scenario, seconds: f64, threads: usize) -> SimBenchReport {
+    let duration = Duration::from_secs_f64(seconds);
+    let step_mul = scenario.step_mul;
+    let sim_loops: u64 = on_threads(threads, |i| {
+        let mut sim = Simulation::new(scenario.clone(), i as u64);
+        count_loops(duration, step_mul, || {
+            sim.advance(step_mul);
+        })
+    });
+    let baseline_loops: u64 = on_threads(threads, |i| {
+        let mut baseline = BarePhysics::new(scenario, i as u64);
+        count_loops(duration, step_mul, || baseline.advance(step_mul))
+    });
+    let game_loops_per_s = sim_loops as f64 / seconds;
+    let baseline_loops_per_s = baseline_loops as f64 / seconds;
+    SimBenchReport {
+        scenario: scenario.name.clone(),
+        agent_steps_per_s: game_loops_per_s / step_mul as f64,
+        game_loops_per_s,
+        baseline_agent_steps_per_s: baseline_loops_per_s / step_mul as f64,
+        cost_ratio: baseline_loops_per_s / game_loops_per_s,
+        units: scenario.player.count.max() + scenario.enemy.count.max(),
+        threads,
+        step_mul,
+    }
+}
+
+/// Runs `work(i)` on `threads` OS threads (each builds its own `App`, which is not `Send`)
+/// and sums the results.
+fn on_threads(threads: usize, work: impl Fn(usize) -> u64 + Sync) -> u64 {
+    std::thread::scope(|s| {
+        let handles: Vec<_> = (0..threads).map(|i| { let work = &work; s.spawn(move || work(i)) }).collect();
+        handles.into_iter().map(|h| h.join().expect("bench thread panicked")).sum()
+    })
+}
+
+fn count_loops(duration: Duration, step_mul: u32, mut agent_step: impl FnMut()) -> u64 {
+    let start = Instant::now();
+    let mut loops = 0u64;
+    while start.elapsed() < duration {
+        agent_step();
+        loops += step_mul as u64;
+    }
+    loops
+}
+
+/// The baseline: the scenario's bodies, spawned as the simulation spawns them, each side
+/// steered toward the other's centre; re-spawned every `EPISODE_LOOPS`.
+struct BarePhysics {
+    app: App,
+    scenario: Arc<Scenario>,
+    loops: u32,
+}
+
+const EPISODE_LOOPS: u32 = 600;
+
+#[derive(Component)]
+struct BareBody {
+    goal: Vec2,
+    speed: f32,
+}
+
+impl BarePhysics {
+    fn new(scenario: &Scenario, seed: u64) -> Self {
+        let scenario = Arc::new(scenario.clone());
+        let mut app = App::new();
+        app.insert_resource(crate::sim::ActiveScenario(scenario.clone()))
+            .insert_resource(SimRng::new(seed))
+            .add_plugins((GameLoopPlugin, PhysicsPlugin))
+            .add_systems(GameLoop, steer_bare.in_set(GameLoopSet::Movement));
+        app.finish();
+        app.cleanup();
+        app.update();
+        let mut bare = Self { app, scenario, loops: 0 };
+        bare.respawn();
+        bare
+    }
+
+    fn respawn(&mut self) {
+        let world = self.app.world_mut();
+        world.run_schedule(EpisodeStart); // map edges
+        let old: Vec<Entity> = world.query_filtered::<Entity, With<BareBody>>().iter(world).collect();
+        for e in old {
+            world.despawn(e);
+        }
+        let Layout { player, enemy, .. } = spawn::layout(&self.scenario, &mut world.resource_mut::<SimRng>().0);
+        let centre = |points: &[Vec2]| points.iter().copied().sum::<Vec2>() / points.len() as f32;
+        let (player_centre, enemy_centre) = (centre(&player), centre(&enemy));
+        for (points, unit, goal) in [
+            (&player, &self.scenario.player.unit, enemy_centre),
+            (&enemy, &self.scenario.enemy.unit, player_centre),
+        ] {
+            for p in points {
+                world.spawn((
+                    BareBody { goal, speed: unit.speed },
+                    Transform::from_xyz(p.x, p.y, 0.0),
+                    RigidBody::Dynamic,
+                    Collider::ball(unit.radius),
+                    LockedAxes::ROTATION_LOCKED,
+                    Velocity::zero(),
+                    Friction { coefficient: 0.0, combine_rule: CoefficientCombineRule::Min },
+                    Restitution::coefficient(0.0),
+                ));
+            }
+        }
+    }
+
+    fn advance(&mut self, loops: u32) {
+        for _ in 0..loops {
+            let world = self.app.world_mut();
+            world.run_schedule(GameLoop);
+            world.clear_trackers();
+            self.loops += 1;
+            if self.loops % EPISODE_LOOPS == 0 {
+                self.respawn();
+            }
+        }
+    }
+}
+
+fn steer_bare(mut bodies: Query<(&Transform, &BareBody, &mut Velocity)>) {
+    for (transform, body, mut velocity) in &mut bodies {
+        let offset = body.goal - transform.translation.truncate();
+        let linvel = offset.clamp_length_max(body.speed);
+        if velocity.linear != linvel {
+            velocity.linear = linvel;
+        }
+    }
+}

@@ -1,0 +1,128 @@
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::{Args, Parser, Subcommand};
+
+use skirmish::scenario::{resolve_scenario, Scenario, UnitTypes};
+use skirmish::sim::{EpisodeStatus, Outcome, Simulation};
+
+/// StarCraft II-style combat micro for deep RL, without StarCraft II.
+#[derive(Parser)]
+#[command(version, about)]
+struct Cli {
+    /// Unit types file (default: the shipped assets/units.toml).
+    #[arg(long, global = true)]
+    unit_types: Option<PathBuf>,
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Play episodes with the player's units idle against the built-in opponent.
+    Simulate(SimulateArgs),
+    /// Benchmarks.
+    #[command(subcommand)]
+    Bench(BenchCommand),
+}
+
+#[derive(Args)]
+struct SimulateArgs {
+    /// Scenario file, or the name of a shipped scenario (8m, 4-32m, 16s, ...).
+    #[arg(long, default_value = "8m")]
+    scenario: String,
+    #[arg(long, default_value_t = 100)]
+    episodes: u32,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// Headless simulation speed with idle player units, against bare rapier physics.
+    Sim(BenchSimArgs),
+}
+
+#[derive(Args)]
+struct BenchSimArgs {
+    #[arg(long, default_value = "8m")]
+    scenario: String,
+    /// Seconds per measurement (the baseline runs as long again).
+    #[arg(long, default_value_t = 5.0)]
+    seconds: f64,
+    /// Independent simulations, one per thread.
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    let unit_types = match &cli.unit_types {
+        Some(path) => UnitTypes::load(path)?,
+        None => UnitTypes::shipped(),
+    };
+    let load = |arg: &str| -> anyhow::Result<Scenario> { Ok(resolve_scenario(arg, &unit_types)?) };
+    match cli.command.unwrap_or(Command::Simulate(SimulateArgs { scenario: "8m".into(), episodes: 100, seed: 0 })) {
+        Command::Simulate(args) => simulate(load(&args.scenario)?, args.episodes, args.seed),
+        Command::Bench(BenchCommand::Sim(args)) => {
+            anyhow::ensure!(args.threads >= 1, "--threads must be at least 1");
+            anyhow::ensure!(args.seconds > 0.0, "--seconds must be positive");
+            let report = skirmish::bench::bench_sim(&load(&args.scenario)?, args.seconds, args.threads);
+            if args.json {
+                println!("{}", serde_json::to_string(&report).context("serialising the report")?);
+            } else {
+                println!(
+                    "{}: {} units, {} thread(s), step_mul {}\n  simulation:    {:>9.0} agent steps/s ({:.0} game loops/s)\n  bare physics:  {:>9.0} agent steps/s\n  cost ratio (simulation / bare physics): {:.2}",
+                    report.scenario,
+                    report.units,
+                    report.threads,
+                    report.step_mul,
+                    report.agent_steps_per_s,
+                    report.game_loops_per_s,
+                    report.baseline_agent_steps_per_s,
+                    report.cost_ratio
+                );
+            }
+            Ok(())
+        }
+    }
+}
+
+fn simulate(scenario: Scenario, episodes: u32, seed: u64) -> anyhow::Result<()> {
+    anyhow::ensure!(episodes >= 1, "--episodes must be at least 1");
+    let name = scenario.name.clone();
+    let mut sim = Simulation::new(scenario, seed);
+    let (mut counts, mut loops) = ([0u32; 3], 0u64);
+    for _ in 0..episodes {
+        let outcome = loop {
+            if let EpisodeStatus::Finished(outcome) = sim.advance(u32::MAX) {
+                break outcome;
+            }
+        };
+        loops += sim.episode().game_loop as u64;
+        counts[outcome as usize] += 1;
+    }
+    let mean_s = loops as f64 / episodes as f64 / skirmish::sim::GAME_LOOPS_PER_SECOND as f64;
+    println!(
+        "{name}: {episodes} episodes (seed {seed}), player idle vs the built-in opponent\n  wins {}  draws {}  losses {}\n  mean episode length {:.1} game seconds ({:.0} game loops)",
+        counts[Outcome::Win as usize],
+        counts[Outcome::Draw as usize],
+        counts[Outcome::Loss as usize],
+        mean_s,
+        loops as f64 / episodes as f64
+    );
+    Ok(())
+}

@@ -1,0 +1,105 @@
+//! The ECS components of a unit. Static statistics are copied per unit so that each
+//! system reads only the few small components it needs.
+
+use std::sync::Arc;
+
+use bevy::math::Vec2;
+use bevy::prelude::{Component, Entity};
+
+use crate::scenario::{Attribute, Attributes, UnitType};
+
+#[derive(Component, Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Side {
+    Player,
+    Enemy,
+}
+
+impl Side {
+    pub fn opponent(self) -> Side {
+        match self {
+            Side::Player => Side::Enemy,
+            Side::Enemy => Side::Player,
+        }
+    }
+}
+
+/// Which unit type this is; the full statistics stay reachable for readers.
+#[derive(Component, Debug, Clone)]
+pub struct UnitKind(pub Arc<UnitType>);
+
+#[derive(Component, Debug, Clone, Copy, PartialEq)]
+pub struct Health {
+    pub current: f32,
+    pub max: f32,
+}
+
+#[derive(Component, Debug, Clone, Copy, PartialEq)]
+pub struct Shields {
+    pub current: f32,
+    pub max: f32,
+}
+
+#[derive(Component, Debug, Clone, Copy, PartialEq)]
+pub struct Armour(pub f32);
+
+#[derive(Component, Debug, Clone, Copy, PartialEq)]
+pub struct UnitAttributes(pub Attributes);
+
+#[derive(Component, Debug, Clone, Copy, PartialEq)]
+pub struct Weapon {
+    pub damage: f32,
+    pub bonus: Option<(Attribute, f32)>,
+    pub cooldown_loops: f32,
+    pub range: f32,
+}
+
+#[derive(Component, Debug, Clone, Copy, PartialEq)]
+pub struct Radius(pub f32);
+
+#[derive(Component, Debug, Clone, Copy, PartialEq)]
+pub struct Speed(pub f32);
+
+/// Game loops until the weapon is ready; at or below 0 it is ready.
+#[derive(Component, Debug, Clone, Copy, PartialEq, Default)]
+pub struct WeaponCooldown(pub f32);
+
+/// What the unit was told to do (SC2 order semantics, see `orders.rs`).
+#[derive(Component, Debug, Clone, Copy, PartialEq, Default)]
+pub enum Order {
+    #[default]
+    Idle,
+    Move(Vec2),
+    AttackMove(Vec2),
+    AttackUnit(Entity),
+}
+
+/// The unit the weapon is aimed at, chosen by the order rules each game loop.
+#[derive(Component, Debug, Clone, Copy, PartialEq, Default)]
+pub struct Target(pub Option<Entity>);
+
+/// Where an idle unit stood before it started chasing: the leash is measured from here.
+#[derive(Component, Debug, Clone, Copy, PartialEq, Default)]
+pub struct Home(pub Vec2);
+
+#[derive(Component, Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Selected(pub bool);
+
+/// How the unit notices enemies (unit-type settings).
+#[derive(Component, Debug, Clone, Copy, PartialEq)]
+pub struct Awareness {
+    pub acquire_range: f32,
+    pub help_radius: f32,
+    pub leash: f32,
+}
+
+/// Per-loop regeneration amounts.
+#[derive(Component, Debug, Clone, Copy, PartialEq)]
+pub struct Regeneration {
+    pub health_per_loop: f32,
+    pub shields_per_loop: f32,
+    pub shield_delay_loops: u32,
+}
+
+/// Game loop of the episode at which the unit last took damage.
+#[derive(Component, Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct LastDamaged(pub Option<u32>);

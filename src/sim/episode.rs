@@ -1,0 +1,162 @@
+//! Episodes: spawning both armies, the clock, and win / draw / loss.
+
+use std::sync::Arc;
+
+use bevy::prelude::*;
+use bevy_rapier2d::prelude::*;
+use rand::SeedableRng;
+use rand_pcg::Pcg64Mcg;
+
+use super::components::*;
+use super::spawn;
+use super::{EpisodeStart, EpisodeStartSet, GameLoop, GameLoopSet, GAME_LOOPS_PER_SECOND};
+use crate::scenario::{Scenario, UnitType};
+
+/// The scenario being played.
+#[derive(Resource, Clone)]
+pub struct ActiveScenario(pub Arc<Scenario>);
+
+/// The one source of randomness of a simulation (layouts, cooldown jitter): seeded once.
+#[derive(Resource)]
+pub struct SimRng(pub Pcg64Mcg);
+
+impl SimRng {
+    pub fn new(seed: u64) -> Self {
+        Self(Pcg64Mcg::seed_from_u64(seed))
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Outcome {
+    Win,
+    Draw,
+    Loss,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EpisodeStatus {
+    Running,
+    Finished(Outcome),
+}
+
+#[derive(Resource, Debug, Clone)]
+pub struct EpisodeState {
+    /// Episodes started so far (the first is 1).
+    pub index: u32,
+    /// Game loops played in this episode.
+    pub game_loop: u32,
+    pub status: EpisodeStatus,
+    pub player_on_left: bool,
+}
+
+pub struct EpisodePlugin;
+
+impl Plugin for EpisodePlugin {
+    fn build(&self, app: &mut App) {
+        app.insert_resource(EpisodeState { index: 0, game_loop: 0, status: EpisodeStatus::Running, player_on_left: true })
+            .add_systems(EpisodeStart, spawn_armies.in_set(EpisodeStartSet::Spawn))
+            .add_systems(GameLoop, check_episode_end.in_set(GameLoopSet::EpisodeCheck));
+    }
+}
+
+/// Clears the field (including last episode's survivors) and spawns both armies.
+fn spawn_armies(
+    mut commands: Commands,
+    scenario: Res<ActiveScenario>,
+    mut rng: ResMut<SimRng>,
+    mut episode: ResMut<EpisodeState>,
+    units: Query<Entity, With<Side>>,
+) {
+    for unit in &units {
+        commands.entity(unit).despawn();
+    }
+    let scenario = &scenario.0;
+    let layout = spawn::layout(scenario, &mut rng.0);
+    let player_type = Arc::new(scenario.player.unit.clone());
+    let enemy_type = Arc::new(scenario.enemy.unit.clone());
+    for p in &layout.player {
+        commands.spawn(unit_bundle(&player_type, Side::Player, *p));
+    }
+    for p in &layout.enemy {
+        commands.spawn(unit_bundle(&enemy_type, Side::Enemy, *p));
+    }
+    *episode = EpisodeState {
+        index: episode.index + 1,
+        game_loop: 0,
+        status: EpisodeStatus::Running,
+        player_on_left: layout.player_on_left,
+    };
+}
+
+/// Everything a unit is made of: game components plus its rapier body.
+pub fn unit_bundle(unit: &Arc<UnitType>, side: Side, position: Vec2) -> impl Bundle {
+    let w = unit.weapon;
+    (
+        (
+            side,
+            UnitKind(unit.clone()),
+            Health { current: unit.hp, max: unit.hp },
+            Shields { current: unit.shields, max: unit.shields },
+            Armour(unit.armour),
+            UnitAttributes(unit.attributes),
+            Weapon { damage: w.damage, bonus: w.bonus, cooldown_loops: w.cooldown_loops(), range: w.range },
+            Radius(unit.radius),
+            Speed(unit.speed),
+            Awareness { acquire_range: unit.acquire_range, help_radius: unit.help_radius, leash: unit.leash },
+            Regeneration {
+                health_per_loop: unit.health_regen_per_s / GAME_LOOPS_PER_SECOND,
+                shields_per_loop: unit.shield_regen_per_s / GAME_LOOPS_PER_SECOND,
+                shield_delay_loops: (unit.shield_regen_delay_s * GAME_LOOPS_PER_SECOND).round() as u32,
+            },
+        ),
+        (Order::Idle, Target(None), Home(position), WeaponCooldown(0.0), LastDamaged(None), Selected(false)),
+        (
+            Transform::from_xyz(position.x, position.y, 0.0),
+            RigidBody::Dynamic,
+            Collider::ball(unit.radius),
+            LockedAxes::ROTATION_LOCKED,
+            Velocity::zero(),
+            // Frictionless contacts let crowded units slide around each other.
+            Friction { coefficient: 0.0, combine_rule: CoefficientCombineRule::Min },
+            Restitution::coefficient(0.0),
+        ),
+    )
+}
+
+/// Runs after deaths: a side with no units loses; at the time limit, more health + shields wins.
+fn check_episode_end(
+    mut episode: ResMut<EpisodeState>,
+    scenario: Res<ActiveScenario>,
+    units: Query<(&Side, &Health, &Shields)>,
+) {
+    if episode.status != EpisodeStatus::Running {
+        return;
+    }
+    episode.game_loop += 1;
+    let (mut alive, mut total) = ([0u32; 2], [0f32; 2]);
+    for (side, health, shields) in &units {
+        let i = *side as usize;
+        alive[i] += 1;
+        total[i] += health.current + shields.current;
+    }
+    let outcome = match (alive[Side::Player as usize], alive[Side::Enemy as usize]) {
+        (0, 0) => Some(Outcome::Draw),
+        (0, _) => Some(Outcome::Loss),
+        (_, 0) => Some(Outcome::Win),
+        _ if episode.game_loop >= scenario.0.time_limit_loops() => {
+            let (own, enemy) = (total[Side::Player as usize], total[Side::Enemy as usize]);
+            Some(if own > enemy {
+                Outcome::Win
+            } else if own < enemy {
+                Outcome::Loss
+            } else {
+                Outcome::Draw
+            })
+        }
+        _ => None,
+    };
+    if let Some(outcome) = outcome {
+        episode.status = EpisodeStatus::Finished(outcome);
+    }
+}

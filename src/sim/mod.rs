@@ -1,0 +1,106 @@
+//! The combat simulator: Bevy plugins, one per concern, run one game loop per pass of the
+//! [`GameLoop`] schedule, in the explicit order of [`GameLoopSet`]. Knows nothing of learning.
+
+mod combat;
+mod components;
+mod episode;
+mod movement;
+mod opponent;
+mod orders;
+mod physics;
+mod regeneration;
+mod simulation;
+pub mod spawn;
+
+use bevy::ecs::schedule::ScheduleLabel;
+use bevy::prelude::*;
+
+pub use combat::{damage_dealt, CombatPlugin, Hit, HitLog};
+pub use components::*;
+pub use episode::{ActiveScenario, EpisodePlugin, EpisodeState, EpisodeStatus, Outcome, SimRng};
+pub use movement::MovementPlugin;
+pub use opponent::BuiltInOpponentPlugin;
+pub use orders::OrdersPlugin;
+pub use physics::{edge_distance, PhysicsPlugin};
+pub use regeneration::RegenerationPlugin;
+pub use simulation::{OrderError, Simulation, SimulationOptions, UnitState};
+
+/// SC2's "faster" game speed.
+pub const GAME_LOOPS_PER_SECOND: f32 = 22.4;
+pub const LOOP_SECONDS: f32 = 1.0 / GAME_LOOPS_PER_SECOND;
+
+/// One pass = one game loop.
+#[derive(ScheduleLabel, Debug, Clone, PartialEq, Eq, Hash)]
+pub struct GameLoop;
+
+/// Runs once at the start of every episode: clears the field and spawns the armies.
+#[derive(ScheduleLabel, Debug, Clone, PartialEq, Eq, Hash)]
+pub struct EpisodeStart;
+
+/// The phases of one game loop, in order. Physics (rapier's own sets) runs between
+/// `Movement` and `Weapons`.
+#[derive(SystemSet, Debug, Clone, PartialEq, Eq, Hash)]
+pub enum GameLoopSet {
+    /// Order rules and target acquisition.
+    Orders,
+    /// Velocities toward goals.
+    Movement,
+    /// Attacks and damage.
+    Weapons,
+    /// Shield and zerg regeneration.
+    Regeneration,
+    /// Units at 0 health leave the field.
+    Deaths,
+    /// Win / draw / loss and the time limit.
+    EpisodeCheck,
+}
+
+/// The phases of an episode start, in order.
+#[derive(SystemSet, Debug, Clone, PartialEq, Eq, Hash)]
+pub enum EpisodeStartSet {
+    Spawn,
+    /// Opening orders (the built-in opponent's attack-move).
+    Opening,
+}
+
+/// Every plugin of the headless simulation except the opponent, which is pluggable.
+pub struct SimulationPlugins;
+
+impl PluginGroup for SimulationPlugins {
+    fn build(self) -> bevy::app::PluginGroupBuilder {
+        bevy::app::PluginGroupBuilder::start::<Self>()
+            .add(GameLoopPlugin)
+            .add(PhysicsPlugin)
+            .add(EpisodePlugin)
+            .add(OrdersPlugin)
+            .add(MovementPlugin)
+            .add(CombatPlugin)
+            .add(RegenerationPlugin)
+    }
+}
+
+/// Creates the two schedules and fixes the order of the phases, rapier's included.
+pub struct GameLoopPlugin;
+
+impl Plugin for GameLoopPlugin {
+    fn build(&self, app: &mut App) {
+        use bevy_rapier2d::plugin::PhysicsSet;
+        app.init_schedule(GameLoop).init_schedule(EpisodeStart);
+        app.configure_sets(
+            GameLoop,
+            (
+                GameLoopSet::Orders,
+                GameLoopSet::Movement,
+                PhysicsSet::SyncBackend,
+                PhysicsSet::StepSimulation,
+                PhysicsSet::Writeback,
+                GameLoopSet::Weapons,
+                GameLoopSet::Regeneration,
+                GameLoopSet::Deaths,
+                GameLoopSet::EpisodeCheck,
+            )
+                .chain(),
+        );
+        app.configure_sets(EpisodeStart, (EpisodeStartSet::Spawn, EpisodeStartSet::Opening).chain());
+    }
+}

@@ -1,0 +1,198 @@
+//! The headless facade a driver (the environment layer, a benchmark, a test) uses:
+//! create from a scenario and seed, give orders, advance game loops, read the state.
+
+use std::hash::{Hash, Hasher};
+use std::sync::Arc;
+
+use bevy::ecs::query::QueryState;
+use bevy::prelude::*;
+
+use super::components::*;
+use super::episode::{ActiveScenario, EpisodeState, EpisodeStatus, SimRng};
+use super::{BuiltInOpponentPlugin, EpisodeStart, GameLoop, SimulationPlugins};
+use crate::scenario::Scenario;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SimulationOptions {
+    /// SC2's built-in opponent drives the enemy side; off, the enemy's units only follow
+    /// orders given through [`Simulation::order`] (e.g. a scripted player's).
+    pub built_in_opponent: bool,
+}
+
+impl Default for SimulationOptions {
+    fn default() -> Self {
+        Self { built_in_opponent: true }
+    }
+}
+
+/// A unit as a reader sees it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UnitState {
+    pub entity: Entity,
+    pub side: Side,
+    pub unit_type: Arc<crate::scenario::UnitType>,
+    pub position: Vec2,
+    pub radius: f32,
+    pub health: Health,
+    pub shields: Shields,
+    pub order: Order,
+    pub target: Option<Entity>,
+    pub weapon_cooldown: f32,
+    pub selected: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum OrderError {
+    #[error("unit {0} does not exist (dead, or from another episode)")]
+    NoSuchUnit(Entity),
+    #[error("attack target {0} does not exist (dead, or from another episode)")]
+    NoSuchTarget(Entity),
+    #[error("unit {0} cannot attack itself")]
+    SelfTarget(Entity),
+    #[error("point ({0}, {1}) is not finite")]
+    BadPoint(f32, f32),
+}
+
+type UnitQuery = (
+    Entity,
+    &'static Side,
+    &'static UnitKind,
+    &'static Transform,
+    &'static Radius,
+    &'static Health,
+    &'static Shields,
+    &'static Order,
+    &'static Target,
+    &'static WeaponCooldown,
+    &'static Selected,
+);
+
+pub struct Simulation {
+    app: App,
+    units: QueryState<UnitQuery>,
+    scenario: Arc<Scenario>,
+}
+
+impl Simulation {
+    pub fn new(scenario: Scenario, seed: u64) -> Self {
+        Self::with_options(scenario, seed, SimulationOptions::default())
+    }
+
+    pub fn with_options(scenario: Scenario, seed: u64, options: SimulationOptions) -> Self {
+        let scenario = Arc::new(scenario);
+        let mut app = App::new();
+        app.insert_resource(ActiveScenario(scenario.clone())).insert_resource(SimRng::new(seed)).add_plugins(SimulationPlugins);
+        if options.built_in_opponent {
+            app.add_plugins(BuiltInOpponentPlugin);
+        }
+        // The first update runs the startup schedules (rapier creates its context there).
+        app.finish();
+        app.cleanup();
+        app.update();
+        let units = app.world_mut().query::<UnitQuery>();
+        let mut sim = Self { app, units, scenario };
+        sim.reset();
+        sim
+    }
+
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// Starts a new episode with a new random layout.
+    pub fn reset(&mut self) {
+        self.app.world_mut().run_schedule(EpisodeStart);
+    }
+
+    /// Runs up to `loops` game loops, stopping early when the episode ends. Called on a
+    /// finished episode, it first starts the next one (automatic reset).
+    pub fn advance(&mut self, loops: u32) -> EpisodeStatus {
+        if self.status() != EpisodeStatus::Running {
+            self.reset();
+        }
+        for _ in 0..loops {
+            let world = self.app.world_mut();
+            world.run_schedule(GameLoop);
+            // Keeps change detection and removal buffers bounded without `App::update`.
+            world.clear_trackers();
+            if self.status() != EpisodeStatus::Running {
+                break;
+            }
+        }
+        self.status()
+    }
+
+    pub fn status(&self) -> EpisodeStatus {
+        self.episode().status
+    }
+
+    pub fn episode(&self) -> &EpisodeState {
+        self.app.world().resource::<EpisodeState>()
+    }
+
+    pub fn order(&mut self, unit: Entity, order: Order) -> Result<(), OrderError> {
+        match order {
+            Order::Move(p) | Order::AttackMove(p) if !p.is_finite() => return Err(OrderError::BadPoint(p.x, p.y)),
+            Order::AttackUnit(t) if t == unit => return Err(OrderError::SelfTarget(unit)),
+            Order::AttackUnit(t) if self.app.world().get::<Side>(t).is_none() => return Err(OrderError::NoSuchTarget(t)),
+            _ => {}
+        }
+        let world = self.app.world_mut();
+        let mut current = world.get_mut::<Order>(unit).ok_or(OrderError::NoSuchUnit(unit))?;
+        *current = order;
+        Ok(())
+    }
+
+    pub fn set_selected(&mut self, unit: Entity, selected: bool) -> Result<(), OrderError> {
+        let mut current = self.app.world_mut().get_mut::<Selected>(unit).ok_or(OrderError::NoSuchUnit(unit))?;
+        current.set_if_neq(Selected(selected));
+        Ok(())
+    }
+
+    /// All living units, in a deterministic order.
+    pub fn units(&mut self) -> Vec<UnitState> {
+        let mut units: Vec<UnitState> = self
+            .units
+            .iter(self.app.world())
+            .map(|(entity, side, kind, transform, radius, health, shields, order, target, cooldown, selected)| UnitState {
+                entity,
+                side: *side,
+                unit_type: kind.0.clone(),
+                position: transform.translation.truncate(),
+                radius: radius.0,
+                health: *health,
+                shields: *shields,
+                order: *order,
+                target: target.0,
+                weapon_cooldown: cooldown.0,
+                selected: selected.0,
+            })
+            .collect();
+        units.sort_by_key(|u| (u.side, u.entity));
+        units
+    }
+
+    /// A hash of every unit's position, health, shields and cooldown: equal hashes over a
+    /// whole episode mean a bit-identical trajectory.
+    pub fn state_hash(&mut self) -> u64 {
+        let mut hasher = std::collections::hash_map::DefaultHasher::new();
+        let episode = self.episode().clone();
+        (episode.index, episode.game_loop).hash(&mut hasher);
+        for u in self.units() {
+            (u.entity, u.side).hash(&mut hasher);
+            for x in [u.position.x, u.position.y, u.health.current, u.shields.current, u.weapon_cooldown] {
+                x.to_bits().hash(&mut hasher);
+            }
+        }
+        hasher.finish()
+    }
+
+    /// Direct access for layers built on top (the environment, the viewer).
+    pub fn world(&self) -> &World {
+        self.app.world()
+    }
+
+    pub fn world_mut(&mut self) -> &mut World {
+        self.app.world_mut()
+    }
+}

@@ -1,0 +1,125 @@
+//! Start positions: one compact random cluster for the player's army on a random side,
+//! and the enemy's as its point reflection through the map centre.
+
+use bevy::math::Vec2;
+use rand::RngExt;
+use rand_pcg::Pcg64Mcg;
+
+use crate::scenario::{Count, Scenario};
+
+/// Where each army starts this episode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Layout {
+    pub player_on_left: bool,
+    pub player: Vec<Vec2>,
+    pub enemy: Vec<Vec2>,
+}
+
+pub fn draw_count(count: Count, rng: &mut Pcg64Mcg) -> u32 {
+    match count {
+        Count::Fixed(n) => n,
+        Count::Range { min, max } => rng.random_range(min..=max),
+    }
+}
+
+/// Draws both armies' positions for one episode.
+pub fn layout(scenario: &Scenario, rng: &mut Pcg64Mcg) -> Layout {
+    let player_count = draw_count(scenario.player.count, rng);
+    let enemy_count = if scenario.mirrored() { player_count } else { draw_count(scenario.enemy.count, rng) };
+    let player_on_left = rng.random_bool(0.5);
+    let spawn = scenario.spawn;
+    let (w, h) = (scenario.map_width, scenario.map_height);
+    let reflect = |p: Vec2| Vec2::new(w, h) - p;
+
+    let player_shape = cluster(player_count, scenario.player.unit.radius, spawn.gap, rng);
+    let extent = shape_extent(&player_shape, scenario.player.unit.radius);
+    // Centre of the player's cluster as if it were on the left; mirrored below if not.
+    let x_lo = spawn.edge_margin + extent.x;
+    let x_hi = w / 2.0 - spawn.separation / 2.0 - extent.x;
+    let y_lo = spawn.edge_margin + extent.y;
+    let y_hi = h - spawn.edge_margin - extent.y;
+    let mut centre = Vec2::new(uniform(rng, x_lo, x_hi), uniform(rng, y_lo, y_hi));
+    if !player_on_left {
+        centre = reflect(centre);
+    }
+    let player: Vec<Vec2> =
+        player_shape.iter().map(|o| centre + if player_on_left { *o } else { -*o }).collect();
+    let enemy = if scenario.mirrored() {
+        player.iter().map(|p| reflect(*p)).collect()
+    } else {
+        let shape = cluster(enemy_count, scenario.enemy.unit.radius, spawn.gap, rng);
+        let enemy_centre = reflect(centre);
+        shape.iter().map(|o| enemy_centre + *o).collect()
+    };
+    Layout { player_on_left, player, enemy }
+}
+
+/// Uniform in [lo, hi]; the midpoint when the interval is empty (validation keeps that rare).
+fn uniform(rng: &mut Pcg64Mcg, lo: f32, hi: f32) -> f32 {
+    if hi > lo { rng.random_range(lo..=hi) } else { (lo + hi) / 2.0 }
+}
+
+/// A compact blob of `count` non-overlapping circles, centred on the origin. Grows by
+/// placing each new unit against a random existing one, keeping the candidate nearest
+/// the centre, which gives round, dense, random shapes.
+pub fn cluster(count: u32, radius: f32, gap: f32, rng: &mut Pcg64Mcg) -> Vec<Vec2> {
+    const CANDIDATES: usize = 16;
+    let spacing = 2.0 * radius + gap;
+    let mut points = Vec::with_capacity(count as usize);
+    if count == 0 {
+        return points;
+    }
+    points.push(Vec2::ZERO);
+    let mut sum = Vec2::ZERO;
+    while points.len() < count as usize {
+        let centroid = sum / points.len() as f32;
+        let mut best: Option<(f32, Vec2)> = None;
+        for _ in 0..CANDIDATES {
+            let anchor = points[rng.random_range(0..points.len())];
+            let angle = rng.random_range(0.0..std::f32::consts::TAU);
+            let candidate = anchor + Vec2::from_angle(angle) * spacing * 1.0001;
+            let free = points.iter().all(|p| p.distance_squared(candidate) >= spacing * spacing);
+            let d = candidate.distance_squared(centroid);
+            if free && best.is_none_or(|(bd, _)| d < bd) {
+                best = Some((d, candidate));
+            }
+        }
+        if let Some((_, p)) = best {
+            sum += p;
+            points.push(p);
+        }
+    }
+    // Centre the bounding box on the origin so the extent is symmetric.
+    let (min, max) = points.iter().fold((Vec2::MAX, Vec2::MIN), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+    let mid = (min + max) / 2.0;
+    points.iter_mut().for_each(|p| *p -= mid);
+    points
+}
+
+/// Half-width and half-height of the cluster including the units' bodies.
+pub fn shape_extent(points: &[Vec2], radius: f32) -> Vec2 {
+    points.iter().fold(Vec2::ZERO, |e, p| e.max(p.abs())) + Vec2::splat(radius)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn clusters_do_not_overlap_and_stay_compact() {
+        let mut rng = Pcg64Mcg::seed_from_u64(1);
+        for &(n, r) in &[(1, 0.375), (8, 0.375), (32, 0.375), (32, 0.625)] {
+            let pts = cluster(n, r, 0.15, &mut rng);
+            assert_eq!(pts.len(), n as usize);
+            for (i, a) in pts.iter().enumerate() {
+                for b in &pts[i + 1..] {
+                    assert!(a.distance(*b) >= 2.0 * r + 0.15 - 1e-4);
+                }
+            }
+            let extent = shape_extent(&pts, r);
+            let bound = crate::scenario::cluster_radius(n, r, 0.15);
+            assert!(extent.max_element() <= bound + 1e-3, "{n} units of {r}: extent {extent} > {bound}");
+        }
+    }
+}
