@@ -5,7 +5,7 @@ mod source;
 mod unit_types;
 
 pub use scenario::{
-    cluster_radius, resolve_scenario, Army, Count, FeatureConfig, RewardConfig, RewardFormula, Scenario, SpawnConfig,
+    resolve_scenario, Army, Count, FeatureConfig, RewardConfig, RewardFormula, Scenario, SpawnConfig,
     SHIPPED_SCENARIOS,
 };
 pub use source::AssetError;

@@ -8,6 +8,7 @@ use toml::Spanned;
 
 use super::source::{AssetError, Source};
 use super::unit_types::{Check, UnitType, UnitTypes};
+use crate::sim::spawn;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
@@ -110,13 +111,6 @@ impl Scenario {
     pub fn mirrored(&self) -> bool {
         self.player.unit.name == self.enemy.unit.name && self.player.count == self.enemy.count
     }
-}
-
-/// Radius of the compact cluster that `count` units of `radius` form (conservative:
-/// the spawner's clusters are denser than this), used to check that armies fit.
-pub fn cluster_radius(count: u32, radius: f32, gap: f32) -> f32 {
-    const PACKING: f32 = 0.65;
-    0.5 * (2.0 * radius + gap) * (count as f32 / PACKING).sqrt()
 }
 
 #[derive(Deserialize)]
@@ -241,16 +235,21 @@ impl ScenarioFile {
                     return Err(bad_count(format!("{{ min = {min}, max = {max} }} is not allowed: need 1 <= min <= max")));
                 }
             };
-            // Each army must fit in its half of the map, clear of the edges and of the other army.
-            let extent = 2.0 * cluster_radius(count.max(), unit.radius, spawn.gap);
-            let room_x = map_width / 2.0 - spawn.separation / 2.0 - spawn.edge_margin;
-            let room_y = map_height - 2.0 * spawn.edge_margin;
-            if extent > room_x || extent > room_y {
+            // Each army must fit in its half of the map, clear of the edges and of the other
+            // army, in the densest arrangement at least (the spawner falls back to it).
+            let dense = spawn::densest_cluster(count.max(), unit.radius, spawn.gap);
+            let need = 2.0 * spawn::shape_extent(&dense, unit.radius);
+            let room = 2.0 * spawn::half_room_of(map_width, map_height, &spawn);
+            if need.x > room.x || need.y > room.y {
                 return Err(bad_count(format!(
-                    "{} {}s cannot fit: a cluster needs about {extent:.1} x {extent:.1} world units but each side has \
-                     {room_x:.1} x {room_y:.1} (map {map_width} x {map_height}, separation {}, edge margin {})",
+                    "{} {}s cannot fit: the densest cluster needs {:.1} x {:.1} world units but each side has \
+                     {:.1} x {:.1} (map {map_width} x {map_height}, separation {}, edge margin {})",
                     count.max(),
                     unit.name,
+                    need.x,
+                    need.y,
+                    room.x,
+                    room.y,
                     spawn.separation,
                     spawn.edge_margin
                 )));

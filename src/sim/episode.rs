@@ -117,6 +117,7 @@ pub fn unit_bundle(unit: &Arc<UnitType>, side: Side, position: Vec2) -> impl Bun
             Collider::ball(unit.radius),
             LockedAxes::ROTATION_LOCKED,
             Velocity::zero(),
+            Dominance::default(),
             // Frictionless contacts let crowded units slide around each other.
             Friction { coefficient: 0.0, combine_rule: CoefficientCombineRule::Min },
             Restitution::coefficient(0.0),

@@ -8,9 +8,11 @@ use bevy::ecs::query::QueryState;
 use bevy::prelude::*;
 
 use super::components::*;
-use super::episode::{ActiveScenario, EpisodeState, EpisodeStatus, SimRng};
+use bevy_rapier2d::plugin::context::RapierRigidBodySet;
+
+use super::episode::{unit_bundle, ActiveScenario, EpisodeState, EpisodeStatus, SimRng};
 use super::{BuiltInOpponentPlugin, EpisodeStart, GameLoop, SimulationPlugins};
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, UnitType};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SimulationOptions {
@@ -30,7 +32,7 @@ impl Default for SimulationOptions {
 pub struct UnitState {
     pub entity: Entity,
     pub side: Side,
-    pub unit_type: Arc<crate::scenario::UnitType>,
+    pub unit_type: Arc<UnitType>,
     pub position: Vec2,
     pub radius: f32,
     pub health: Health,
@@ -147,6 +149,26 @@ impl Simulation {
         let mut current = self.app.world_mut().get_mut::<Selected>(unit).ok_or(OrderError::NoSuchUnit(unit))?;
         current.set_if_neq(Selected(selected));
         Ok(())
+    }
+
+    /// Removes every unit (for hand-built situations; the episode keeps running).
+    pub fn clear_units(&mut self) {
+        let world = self.app.world_mut();
+        let units: Vec<Entity> = world.query_filtered::<Entity, With<Side>>().iter(world).collect();
+        for unit in units {
+            world.despawn(unit);
+        }
+    }
+
+    /// Places one idle unit (for hand-built situations: tests, tutorials, the viewer).
+    pub fn spawn_unit(&mut self, unit_type: &UnitType, side: Side, position: Vec2) -> Entity {
+        self.app.world_mut().spawn(unit_bundle(&Arc::new(unit_type.clone()), side, position)).id()
+    }
+
+    /// Bodies in the rapier world (units and map edges), to check that removals reach physics.
+    pub fn physics_bodies(&mut self) -> usize {
+        let world = self.app.world_mut();
+        world.query::<&RapierRigidBodySet>().iter(world).map(|set| set.bodies.len()).sum()
     }
 
     /// All living units, in a deterministic order.

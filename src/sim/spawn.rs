@@ -5,7 +5,7 @@ use bevy::math::Vec2;
 use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 
-use crate::scenario::{Count, Scenario};
+use crate::scenario::{Count, Scenario, SpawnConfig};
 
 /// Where each army starts this episode.
 #[derive(Debug, Clone, PartialEq)]
@@ -31,7 +31,8 @@ pub fn layout(scenario: &Scenario, rng: &mut Pcg64Mcg) -> Layout {
     let (w, h) = (scenario.map_width, scenario.map_height);
     let reflect = |p: Vec2| Vec2::new(w, h) - p;
 
-    let player_shape = cluster(player_count, scenario.player.unit.radius, spawn.gap, rng);
+    let room = half_room(scenario);
+    let player_shape = cluster_within(player_count, scenario.player.unit.radius, spawn.gap, room, rng);
     let extent = shape_extent(&player_shape, scenario.player.unit.radius);
     // Centre of the player's cluster as if it were on the left; mirrored below if not.
     let x_lo = spawn.edge_margin + extent.x;
@@ -47,11 +48,60 @@ pub fn layout(scenario: &Scenario, rng: &mut Pcg64Mcg) -> Layout {
     let enemy = if scenario.mirrored() {
         player.iter().map(|p| reflect(*p)).collect()
     } else {
-        let shape = cluster(enemy_count, scenario.enemy.unit.radius, spawn.gap, rng);
+        let shape = cluster_within(enemy_count, scenario.enemy.unit.radius, spawn.gap, room, rng);
         let enemy_centre = reflect(centre);
         shape.iter().map(|o| enemy_centre + *o).collect()
     };
     Layout { player_on_left, player, enemy }
+}
+
+/// Half-width and half-height a cluster may take: its side of the map, less the edge
+/// margin and half the separation between the armies.
+pub fn half_room(scenario: &Scenario) -> Vec2 {
+    half_room_of(scenario.map_width, scenario.map_height, &scenario.spawn)
+}
+
+pub fn half_room_of(map_width: f32, map_height: f32, spawn: &SpawnConfig) -> Vec2 {
+    Vec2::new(
+        (map_width / 2.0 - spawn.separation / 2.0 - spawn.edge_margin) / 2.0,
+        (map_height - 2.0 * spawn.edge_margin) / 2.0,
+    )
+}
+
+/// A random cluster that fits in `room` (half extents); after a few misses, the densest
+/// arrangement. Validation guarantees that the densest one fits.
+pub fn cluster_within(count: u32, radius: f32, gap: f32, room: Vec2, rng: &mut Pcg64Mcg) -> Vec<Vec2> {
+    const TRIES: usize = 20;
+    for _ in 0..TRIES {
+        let shape = cluster(count, radius, gap, rng);
+        if shape_extent(&shape, radius).cmple(room).all() {
+            return shape;
+        }
+    }
+    densest_cluster(count, radius, gap)
+}
+
+/// `count` points of a hexagonal lattice nearest its centre: the most compact arrangement.
+pub fn densest_cluster(count: u32, radius: f32, gap: f32) -> Vec<Vec2> {
+    let spacing = 2.0 * radius + gap;
+    let rings = (count as f32).sqrt().ceil() as i32 + 1;
+    let mut lattice: Vec<Vec2> = (-rings..=rings)
+        .flat_map(|row| {
+            (-rings..=rings).map(move |col| {
+                Vec2::new((col as f32 + 0.5 * (row.rem_euclid(2)) as f32) * spacing, row as f32 * spacing * 0.866_025_4)
+            })
+        })
+        .collect();
+    lattice.sort_by(|a, b| a.length_squared().total_cmp(&b.length_squared()).then(a.to_angle().total_cmp(&b.to_angle())));
+    lattice.truncate(count as usize);
+    recentre(&mut lattice);
+    lattice
+}
+
+fn recentre(points: &mut [Vec2]) {
+    let (min, max) = points.iter().fold((Vec2::MAX, Vec2::MIN), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+    let mid = (min + max) / 2.0;
+    points.iter_mut().for_each(|p| *p -= mid);
 }
 
 /// Uniform in [lo, hi]; the midpoint when the interval is empty (validation keeps that rare).
@@ -90,9 +140,7 @@ pub fn cluster(count: u32, radius: f32, gap: f32, rng: &mut Pcg64Mcg) -> Vec<Vec
         }
     }
     // Centre the bounding box on the origin so the extent is symmetric.
-    let (min, max) = points.iter().fold((Vec2::MAX, Vec2::MIN), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
-    let mid = (min + max) / 2.0;
-    points.iter_mut().for_each(|p| *p -= mid);
+    recentre(&mut points);
     points
 }
 
@@ -106,20 +154,28 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
 
+    fn assert_no_overlap(pts: &[Vec2], r: f32) {
+        for (i, a) in pts.iter().enumerate() {
+            for b in &pts[i + 1..] {
+                assert!(a.distance(*b) >= 2.0 * r + 0.15 - 1e-4, "{a} and {b} overlap");
+            }
+        }
+    }
+
     #[test]
-    fn clusters_do_not_overlap_and_stay_compact() {
+    fn clusters_do_not_overlap_and_fit_their_room() {
         let mut rng = Pcg64Mcg::seed_from_u64(1);
         for &(n, r) in &[(1, 0.375), (8, 0.375), (32, 0.375), (32, 0.625)] {
-            let pts = cluster(n, r, 0.15, &mut rng);
-            assert_eq!(pts.len(), n as usize);
-            for (i, a) in pts.iter().enumerate() {
-                for b in &pts[i + 1..] {
-                    assert!(a.distance(*b) >= 2.0 * r + 0.15 - 1e-4);
-                }
+            let dense = densest_cluster(n, r, 0.15);
+            assert_eq!(dense.len(), n as usize);
+            assert_no_overlap(&dense, r);
+            let room = shape_extent(&dense, r) * 1.2;
+            for _ in 0..50 {
+                let pts = cluster_within(n, r, 0.15, room, &mut rng);
+                assert_eq!(pts.len(), n as usize);
+                assert_no_overlap(&pts, r);
+                assert!(shape_extent(&pts, r).cmple(room).all());
             }
-            let extent = shape_extent(&pts, r);
-            let bound = crate::scenario::cluster_radius(n, r, 0.15);
-            assert!(extent.max_element() <= bound + 1e-3, "{n} units of {r}: extent {extent} > {bound}");
         }
     }
 }
