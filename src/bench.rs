@@ -1,5 +1,10 @@
-//! `bench sim`: simulation speed, and in the same run a bare-physics baseline (the same
-//! rapier bodies steered toward each other, no game logic), to show what the game costs.
+//! `bench sim`: simulation speed, and in the same run a bare-physics baseline, to show what
+//! the game logic costs on top of rapier.
+//!
+//! The baseline spawns the same bodies as the simulation (same layouts, same physics
+//! settings), steers each army toward the other and halts it at weapon range, and re-spawns
+//! every mean episode length of the simulation run. No orders, targets, weapons or deaths:
+//! bodies never die, so late in an episode it moves more bodies than the simulation does.
 
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -31,15 +36,17 @@ pub struct SimBenchReport {
 pub fn bench_sim(scenario: &Scenario, seconds: f64, threads: usize) -> SimBenchReport {
     let duration = Duration::from_secs_f64(seconds);
     let step_mul = scenario.step_mul;
-    let sim_loops: u64 = on_threads(threads, |i| {
+    let (sim_loops, episodes) = on_threads(threads, |i| {
         let mut sim = Simulation::new(scenario.clone(), i as u64);
-        count_loops(duration, step_mul, || {
+        let loops = count_loops(duration, step_mul, || {
             sim.advance(step_mul);
-        })
+        });
+        (loops, sim.episode().index as u64)
     });
-    let baseline_loops: u64 = on_threads(threads, |i| {
-        let mut baseline = BarePhysics::new(scenario, i as u64);
-        count_loops(duration, step_mul, || baseline.advance(step_mul))
+    let episode_loops = (sim_loops / episodes.max(1)).max(1) as u32;
+    let (baseline_loops, _) = on_threads(threads, |i| {
+        let mut baseline = BarePhysics::new(scenario, i as u64, episode_loops);
+        (count_loops(duration, step_mul, || baseline.advance(step_mul)), 0)
     });
     let game_loops_per_s = sim_loops as f64 / seconds;
     let baseline_loops_per_s = baseline_loops as f64 / seconds;
@@ -57,10 +64,15 @@ pub fn bench_sim(scenario: &Scenario, seconds: f64, threads: usize) -> SimBenchR
 
 /// Runs `work(i)` on `threads` OS threads (each builds its own `App`, which is not `Send`)
 /// and sums the results.
-fn on_threads(threads: usize, work: impl Fn(usize) -> u64 + Sync) -> u64 {
+fn on_threads(threads: usize, work: impl Fn(usize) -> (u64, u64) + Sync) -> (u64, u64) {
     std::thread::scope(|s| {
-        let handles: Vec<_> = (0..threads).map(|i| { let work = &work; s.spawn(move || work(i)) }).collect();
-        handles.into_iter().map(|h| h.join().expect("bench thread panicked")).sum()
+        let handles: Vec<_> = (0..threads)
+            .map(|i| {
+                let work = &work;
+                s.spawn(move || work(i))
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().expect("bench thread panicked")).fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
     })
 }
 
@@ -74,24 +86,24 @@ fn count_loops(duration: Duration, step_mul: u32, mut agent_step: impl FnMut()) 
     loops
 }
 
-/// The baseline: the scenario's bodies, spawned as the simulation spawns them, each side
-/// steered toward the other's centre; re-spawned every `EPISODE_LOOPS`.
 struct BarePhysics {
     app: App,
     scenario: Arc<Scenario>,
     loops: u32,
+    episode_loops: u32,
 }
-
-const EPISODE_LOOPS: u32 = 600;
 
 #[derive(Component)]
 struct BareBody {
+    /// The other army's centre.
     goal: Vec2,
+    /// Halts this far from the goal.
+    reach: f32,
     speed: f32,
 }
 
 impl BarePhysics {
-    fn new(scenario: &Scenario, seed: u64) -> Self {
+    fn new(scenario: &Scenario, seed: u64, episode_loops: u32) -> Self {
         let scenario = Arc::new(scenario.clone());
         let mut app = App::new();
         app.insert_resource(crate::sim::ActiveScenario(scenario.clone()))
@@ -101,7 +113,7 @@ impl BarePhysics {
         app.finish();
         app.cleanup();
         app.update();
-        let mut bare = Self { app, scenario, loops: 0 };
+        let mut bare = Self { app, scenario, loops: 0, episode_loops };
         bare.respawn();
         bare
     }
@@ -122,7 +134,7 @@ impl BarePhysics {
         ] {
             for p in points {
                 world.spawn((
-                    BareBody { goal, speed: unit.speed },
+                    BareBody { goal, reach: unit.weapon.range + unit.radius, speed: unit.speed },
                     Transform::from_xyz(p.x, p.y, 0.0),
                     RigidBody::Dynamic,
                     Collider::ball(unit.radius),
@@ -141,7 +153,7 @@ impl BarePhysics {
             world.run_schedule(GameLoop);
             world.clear_trackers();
             self.loops += 1;
-            if self.loops % EPISODE_LOOPS == 0 {
+            if self.loops % self.episode_loops == 0 {
                 self.respawn();
             }
         }
@@ -151,7 +163,8 @@ impl BarePhysics {
 fn steer_bare(mut bodies: Query<(&Transform, &BareBody, &mut Velocity)>) {
     for (transform, body, mut velocity) in &mut bodies {
         let offset = body.goal - transform.translation.truncate();
-        let linvel = offset.clamp_length_max(body.speed);
+        let distance = offset.length();
+        let linvel = if distance > body.reach { offset / distance * body.speed } else { Vec2::ZERO };
         if velocity.linear != linvel {
             velocity.linear = linvel;
         }

@@ -82,9 +82,9 @@ impl<'a> Source<'a> {
     }
 }
 
-/// serde names the offending field in backticks ("missing field `hp`").
+/// serde names a missing or unknown field in backticks ("missing field `hp`").
 fn backticked(message: &str) -> Option<String> {
-    let start = message.find('`')? + 1;
+    let start = message.find("field `")? + "field `".len();
     let len = message[start..].find('`')?;
     Some(message[start..start + len].to_string())
 }

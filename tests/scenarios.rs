@@ -1,0 +1,154 @@
+//! Asset files: every shipped file loads, and each kind of malformed file gets an error
+//! naming the file, the line and the field.
+
+use std::path::Path;
+
+use skirmish::scenario::{resolve_scenario, AssetError, Count, Scenario, UnitTypes, SHIPPED_SCENARIOS};
+
+const GOOD: &str = r#"
+name = "test"
+time_limit_s = 60
+
+[map]
+width = 22
+height = 16
+
+[player]
+unit = "Marine"
+count = 8
+
+[enemy]
+unit = "Marine"
+count = 8
+
+[features]
+hp_thresholds = [15, 30]
+"#;
+
+fn parse(text: &str) -> Result<Scenario, AssetError> {
+    Scenario::parse("bad.toml", text, &UnitTypes::shipped())
+}
+
+/// Replaces one line of the good scenario, then expects an error on that line for that field.
+fn expect_error(find: &str, replace: &str, field: &str, message_part: &str) {
+    assert!(GOOD.contains(find), "{find}");
+    let text = GOOD.replacen(find, replace, 1);
+    let line = text.lines().position(|l| l.contains(replace.lines().next().unwrap())).unwrap() + 1;
+    let err = parse(&text).expect_err(&format!("{replace} should be rejected"));
+    assert_eq!(err.file, "bad.toml");
+    assert_eq!((err.line, err.field.as_str()), (line, field), "{err}");
+    assert!(err.message.contains(message_part), "{err}");
+    // The message a user sees says all three.
+    let shown = err.to_string();
+    assert!(shown.starts_with(&format!("bad.toml:{line}:")) && shown.contains(field), "{shown}");
+}
+
+#[test]
+fn every_shipped_scenario_loads_from_disk_and_embedded() {
+    let types = UnitTypes::shipped();
+    assert_eq!(UnitTypes::load(Path::new("assets/units.toml")).unwrap(), types);
+    let mut names = Vec::new();
+    for entry in std::fs::read_dir("scenarios").unwrap() {
+        let path = entry.unwrap().path();
+        let scenario = Scenario::load(&path, &types).unwrap_or_else(|e| panic!("{e}"));
+        assert!((45.0..=90.0).contains(&scenario.time_limit_s), "{}", scenario.name);
+        let embedded = resolve_scenario(&scenario.name, &types).unwrap();
+        assert_eq!(Scenario { origin: String::new(), ..embedded }, Scenario { origin: String::new(), ..scenario.clone() });
+        names.push(scenario.name);
+    }
+    names.sort();
+    let mut shipped: Vec<String> = SHIPPED_SCENARIOS.iter().map(|(n, _)| n.to_string()).collect();
+    shipped.sort();
+    assert_eq!(names, shipped);
+    assert_eq!(names.len(), 17);
+    let multi = resolve_scenario("4-32m", &types).unwrap();
+    assert_eq!(multi.player.count, Count::Range { min: 4, max: 32 });
+    let stalkers = resolve_scenario("8s", &types).unwrap();
+    assert_eq!(stalkers.features.shield_thresholds, vec![20.0, 40.0, 60.0]);
+}
+
+#[test]
+fn the_good_file_is_good() {
+    let s = parse(GOOD).unwrap();
+    assert_eq!((s.screen_size, s.step_mul, s.camera_width), (84, 8, 24.0));
+}
+
+#[test]
+fn syntax_error_names_line() {
+    expect_error("width = 22", "width = = 22", "width", "");
+}
+
+#[test]
+fn unknown_unit_type() {
+    expect_error("unit = \"Marine\"", "unit = \"Marin\"", "player.unit", "unknown unit type `Marin`");
+}
+
+#[test]
+fn wrong_type_for_a_number() {
+    expect_error("height = 16", "height = \"tall\"", "height", "");
+}
+
+#[test]
+fn impossible_values() {
+    expect_error("width = 22", "width = -22", "map.width", "must be greater than 0");
+    expect_error("time_limit_s = 60", "time_limit_s = 0", "time_limit_s", "must be");
+    expect_error("count = 8", "count = 0", "player.count", "at least 1");
+    expect_error("count = 8", "count = { min = 9, max = 4 }", "player.count", "min <= max");
+    expect_error("hp_thresholds = [15, 30]", "hp_thresholds = [30, 15]", "features.hp_thresholds", "increasing");
+}
+
+#[test]
+fn counts_that_cannot_fit_on_the_map() {
+    expect_error("count = 8", "count = 200", "player.count", "cannot fit");
+}
+
+#[test]
+fn unknown_and_missing_fields() {
+    expect_error("width = 22", "widht = 22", "widht", "unknown field");
+    let missing = GOOD.replace("time_limit_s = 60\n", "");
+    let err = parse(&missing).unwrap_err();
+    assert_eq!(err.field, "time_limit_s", "{err}");
+    assert!(err.message.contains("missing field") && err.line >= 1, "{err}");
+}
+
+const MARINE: &str = r#"
+[[unit]]
+name = "Marine"
+sc2_id = 48
+hp = 45
+attributes = ["light", "biological"]
+radius = 0.375
+speed = 3.15
+acquire_range = 5
+help_radius = 5
+leash = 8
+weapon = { damage = 6, cooldown_s = 0.61, range = 5 }
+"#;
+
+fn expect_unit_error(find: &str, replace: &str, field: &str, message_part: &str) {
+    let text = MARINE.replacen(find, replace, 1);
+    let line = text.lines().position(|l| l.contains(replace)).unwrap() + 1;
+    let err = UnitTypes::parse("units.toml", &text).expect_err(replace);
+    assert_eq!((err.file.as_str(), err.line, err.field.as_str()), ("units.toml", line, field), "{err}");
+    assert!(err.message.contains(message_part), "{err}");
+}
+
+#[test]
+fn unit_type_errors() {
+    assert_eq!(UnitTypes::parse("units.toml", MARINE).unwrap().types.len(), 1);
+    expect_unit_error("hp = 45", "hp = -45", "hp", "greater than 0");
+    expect_unit_error("speed = 3.15", "speed = 0", "speed", "greater than 0");
+    expect_unit_error("range = 5 }", "range = -1 }", "weapon.range", "greater than 0");
+    expect_unit_error("\"light\"", "\"lite\"", "attributes", "unknown variant");
+    let twice = format!("{MARINE}{MARINE}");
+    let err = UnitTypes::parse("units.toml", &twice).unwrap_err();
+    assert!(err.message.contains("defined twice") && err.line > 10, "{err}");
+}
+
+#[test]
+fn missing_file_is_an_error_not_a_panic() {
+    let err = Scenario::load(Path::new("no/such/file.toml"), &UnitTypes::shipped()).unwrap_err();
+    assert!(err.file.contains("no/such/file.toml") && err.message.contains("cannot read"), "{err}");
+    let err = resolve_scenario("no-such-scenario", &UnitTypes::shipped()).unwrap_err();
+    assert!(err.message.contains("shipped: 4m"), "{err}");
+}
