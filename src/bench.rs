@@ -15,7 +15,9 @@ use serde::Serialize;
 
 use crate::scenario::Scenario;
 use crate::sim::spawn::{self, Layout};
-use crate::sim::{GameLoop, GameLoopPlugin, GameLoopSet, PhysicsPlugin, Simulation, EpisodeStart, SimRng};
+use crate::sim::{
+    EpisodeStart, GameLoop, GameLoopPlugin, GameLoopSet, PhysicsPlugin, SimRng, Simulation,
+};
 
 #[derive(Debug, Clone, Serialize)]
 pub struct SimBenchReport {
@@ -46,7 +48,10 @@ pub fn bench_sim(scenario: &Scenario, seconds: f64, threads: usize) -> SimBenchR
     let episode_loops = (sim_loops / episodes.max(1)).max(1) as u32;
     let (baseline_loops, _) = on_threads(threads, |i| {
         let mut baseline = BarePhysics::new(scenario, i as u64, episode_loops);
-        (count_loops(duration, step_mul, || baseline.advance(step_mul)), 0)
+        (
+            count_loops(duration, step_mul, || baseline.advance(step_mul)),
+            0,
+        )
     });
     let game_loops_per_s = sim_loops as f64 / seconds;
     let baseline_loops_per_s = baseline_loops as f64 / seconds;
@@ -72,7 +77,10 @@ fn on_threads(threads: usize, work: impl Fn(usize) -> (u64, u64) + Sync) -> (u64
                 s.spawn(move || work(i))
             })
             .collect();
-        handles.into_iter().map(|h| h.join().expect("bench thread panicked")).fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("bench thread panicked"))
+            .fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
     })
 }
 
@@ -113,7 +121,12 @@ impl BarePhysics {
         app.finish();
         app.cleanup();
         app.update();
-        let mut bare = Self { app, scenario, loops: 0, episode_loops };
+        let mut bare = Self {
+            app,
+            scenario,
+            loops: 0,
+            episode_loops,
+        };
         bare.respawn();
         bare
     }
@@ -121,11 +134,15 @@ impl BarePhysics {
     fn respawn(&mut self) {
         let world = self.app.world_mut();
         world.run_schedule(EpisodeStart); // map edges
-        let old: Vec<Entity> = world.query_filtered::<Entity, With<BareBody>>().iter(world).collect();
+        let old: Vec<Entity> = world
+            .query_filtered::<Entity, With<BareBody>>()
+            .iter(world)
+            .collect();
         for e in old {
             world.despawn(e);
         }
-        let Layout { player, enemy, .. } = spawn::layout(&self.scenario, &mut world.resource_mut::<SimRng>().0);
+        let Layout { player, enemy, .. } =
+            spawn::layout(&self.scenario, &mut world.resource_mut::<SimRng>().0);
         let centre = |points: &[Vec2]| points.iter().copied().sum::<Vec2>() / points.len() as f32;
         let (player_centre, enemy_centre) = (centre(&player), centre(&enemy));
         for (points, unit, goal) in [
@@ -134,13 +151,20 @@ impl BarePhysics {
         ] {
             for p in points {
                 world.spawn((
-                    BareBody { goal, reach: unit.weapon.range + unit.radius, speed: unit.speed },
+                    BareBody {
+                        goal,
+                        reach: unit.weapon.range + unit.radius,
+                        speed: unit.speed,
+                    },
                     Transform::from_xyz(p.x, p.y, 0.0),
                     RigidBody::Dynamic,
                     Collider::ball(unit.radius),
                     LockedAxes::ROTATION_LOCKED,
                     Velocity::zero(),
-                    Friction { coefficient: 0.0, combine_rule: CoefficientCombineRule::Min },
+                    Friction {
+                        coefficient: 0.0,
+                        combine_rule: CoefficientCombineRule::Min,
+                    },
                     Restitution::coefficient(0.0),
                 ));
             }
@@ -164,7 +188,11 @@ fn steer_bare(mut bodies: Query<(&Transform, &BareBody, &mut Velocity)>) {
     for (transform, body, mut velocity) in &mut bodies {
         let offset = body.goal - transform.translation.truncate();
         let distance = offset.length();
-        let linvel = if distance > body.reach { offset / distance * body.speed } else { Vec2::ZERO };
+        let linvel = if distance > body.reach {
+            offset / distance * body.speed
+        } else {
+            Vec2::ZERO
+        };
         if velocity.linear != linvel {
             velocity.linear = linvel;
         }

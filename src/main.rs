@@ -4,7 +4,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 
-use skirmish::scenario::{resolve_scenario, Scenario, UnitTypes};
+use skirmish::scenario::{Scenario, UnitTypes, resolve_scenario};
 use skirmish::sim::{EpisodeStatus, Outcome, Simulation};
 
 /// StarCraft II-style combat micro for deep RL, without StarCraft II.
@@ -75,14 +75,22 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         None => UnitTypes::shipped(),
     };
     let load = |arg: &str| -> anyhow::Result<Scenario> { Ok(resolve_scenario(arg, &unit_types)?) };
-    match cli.command.unwrap_or(Command::Simulate(SimulateArgs { scenario: "8m".into(), episodes: 100, seed: 0 })) {
+    match cli.command.unwrap_or(Command::Simulate(SimulateArgs {
+        scenario: "8m".into(),
+        episodes: 100,
+        seed: 0,
+    })) {
         Command::Simulate(args) => simulate(load(&args.scenario)?, args.episodes, args.seed),
         Command::Bench(BenchCommand::Sim(args)) => {
             anyhow::ensure!(args.threads >= 1, "--threads must be at least 1");
             anyhow::ensure!(args.seconds > 0.0, "--seconds must be positive");
-            let report = skirmish::bench::bench_sim(&load(&args.scenario)?, args.seconds, args.threads);
+            let report =
+                skirmish::bench::bench_sim(&load(&args.scenario)?, args.seconds, args.threads);
             if args.json {
-                println!("{}", serde_json::to_string(&report).context("serialising the report")?);
+                println!(
+                    "{}",
+                    serde_json::to_string(&report).context("serialising the report")?
+                );
             } else {
                 println!(
                     "{}: {} units, {} thread(s), step_mul {}\n  simulation:    {:>9.0} agent steps/s ({:.0} game loops/s)\n  bare physics:  {:>9.0} agent steps/s\n  cost ratio (simulation / bare physics): {:.2}",

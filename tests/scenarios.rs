@@ -3,7 +3,9 @@
 
 use std::path::Path;
 
-use skirmish::scenario::{resolve_scenario, AssetError, Count, Scenario, UnitTypes, SHIPPED_SCENARIOS};
+use skirmish::scenario::{
+    AssetError, Count, SHIPPED_SCENARIOS, Scenario, UnitTypes, resolve_scenario,
+};
 
 const GOOD: &str = r#"
 name = "test"
@@ -33,31 +35,57 @@ fn parse(text: &str) -> Result<Scenario, AssetError> {
 fn expect_error(find: &str, replace: &str, field: &str, message_part: &str) {
     assert!(GOOD.contains(find), "{find}");
     let text = GOOD.replacen(find, replace, 1);
-    let line = text.lines().position(|l| l.contains(replace.lines().next().unwrap())).unwrap() + 1;
+    let line = text
+        .lines()
+        .position(|l| l.contains(replace.lines().next().unwrap()))
+        .unwrap()
+        + 1;
     let err = parse(&text).expect_err(&format!("{replace} should be rejected"));
     assert_eq!(err.file, "bad.toml");
     assert_eq!((err.line, err.field.as_str()), (line, field), "{err}");
     assert!(err.message.contains(message_part), "{err}");
     // The message a user sees says all three.
     let shown = err.to_string();
-    assert!(shown.starts_with(&format!("bad.toml:{line}:")) && shown.contains(field), "{shown}");
+    assert!(
+        shown.starts_with(&format!("bad.toml:{line}:")) && shown.contains(field),
+        "{shown}"
+    );
 }
 
 #[test]
 fn every_shipped_scenario_loads_from_disk_and_embedded() {
     let types = UnitTypes::shipped();
-    assert_eq!(UnitTypes::load(Path::new("assets/units.toml")).unwrap(), types);
+    assert_eq!(
+        UnitTypes::load(Path::new("assets/units.toml")).unwrap(),
+        types
+    );
     let mut names = Vec::new();
     for entry in std::fs::read_dir("scenarios").unwrap() {
         let path = entry.unwrap().path();
         let scenario = Scenario::load(&path, &types).unwrap_or_else(|e| panic!("{e}"));
-        assert!((45.0..=90.0).contains(&scenario.time_limit_s), "{}", scenario.name);
+        assert!(
+            (45.0..=90.0).contains(&scenario.time_limit_s),
+            "{}",
+            scenario.name
+        );
         let embedded = resolve_scenario(&scenario.name, &types).unwrap();
-        assert_eq!(Scenario { origin: String::new(), ..embedded }, Scenario { origin: String::new(), ..scenario.clone() });
+        assert_eq!(
+            Scenario {
+                origin: String::new(),
+                ..embedded
+            },
+            Scenario {
+                origin: String::new(),
+                ..scenario.clone()
+            }
+        );
         names.push(scenario.name);
     }
     names.sort();
-    let mut shipped: Vec<String> = SHIPPED_SCENARIOS.iter().map(|(n, _)| n.to_string()).collect();
+    let mut shipped: Vec<String> = SHIPPED_SCENARIOS
+        .iter()
+        .map(|(n, _)| n.to_string())
+        .collect();
     shipped.sort();
     assert_eq!(names, shipped);
     assert_eq!(names.len(), 17);
@@ -80,7 +108,12 @@ fn syntax_error_names_line() {
 
 #[test]
 fn unknown_unit_type() {
-    expect_error("unit = \"Marine\"", "unit = \"Marin\"", "player.unit", "unknown unit type `Marin`");
+    expect_error(
+        "unit = \"Marine\"",
+        "unit = \"Marin\"",
+        "player.unit",
+        "unknown unit type `Marin`",
+    );
 }
 
 #[test]
@@ -90,11 +123,31 @@ fn wrong_type_for_a_number() {
 
 #[test]
 fn impossible_values() {
-    expect_error("width = 22", "width = -22", "map.width", "must be greater than 0");
-    expect_error("time_limit_s = 60", "time_limit_s = 0", "time_limit_s", "must be");
+    expect_error(
+        "width = 22",
+        "width = -22",
+        "map.width",
+        "must be greater than 0",
+    );
+    expect_error(
+        "time_limit_s = 60",
+        "time_limit_s = 0",
+        "time_limit_s",
+        "must be",
+    );
     expect_error("count = 8", "count = 0", "player.count", "at least 1");
-    expect_error("count = 8", "count = { min = 9, max = 4 }", "player.count", "min <= max");
-    expect_error("hp_thresholds = [15, 30]", "hp_thresholds = [30, 15]", "features.hp_thresholds", "increasing");
+    expect_error(
+        "count = 8",
+        "count = { min = 9, max = 4 }",
+        "player.count",
+        "min <= max",
+    );
+    expect_error(
+        "hp_thresholds = [15, 30]",
+        "hp_thresholds = [30, 15]",
+        "features.hp_thresholds",
+        "increasing",
+    );
 }
 
 #[test]
@@ -108,7 +161,10 @@ fn unknown_and_missing_fields() {
     let missing = GOOD.replace("time_limit_s = 60\n", "");
     let err = parse(&missing).unwrap_err();
     assert_eq!(err.field, "time_limit_s", "{err}");
-    assert!(err.message.contains("missing field") && err.line >= 1, "{err}");
+    assert!(
+        err.message.contains("missing field") && err.line >= 1,
+        "{err}"
+    );
 }
 
 const MARINE: &str = r#"
@@ -129,26 +185,44 @@ fn expect_unit_error(find: &str, replace: &str, field: &str, message_part: &str)
     let text = MARINE.replacen(find, replace, 1);
     let line = text.lines().position(|l| l.contains(replace)).unwrap() + 1;
     let err = UnitTypes::parse("units.toml", &text).expect_err(replace);
-    assert_eq!((err.file.as_str(), err.line, err.field.as_str()), ("units.toml", line, field), "{err}");
+    assert_eq!(
+        (err.file.as_str(), err.line, err.field.as_str()),
+        ("units.toml", line, field),
+        "{err}"
+    );
     assert!(err.message.contains(message_part), "{err}");
 }
 
 #[test]
 fn unit_type_errors() {
-    assert_eq!(UnitTypes::parse("units.toml", MARINE).unwrap().types.len(), 1);
+    assert_eq!(
+        UnitTypes::parse("units.toml", MARINE).unwrap().types.len(),
+        1
+    );
     expect_unit_error("hp = 45", "hp = -45", "hp", "greater than 0");
     expect_unit_error("speed = 3.15", "speed = 0", "speed", "greater than 0");
-    expect_unit_error("range = 5 }", "range = -1 }", "weapon.range", "greater than 0");
+    expect_unit_error(
+        "range = 5 }",
+        "range = -1 }",
+        "weapon.range",
+        "greater than 0",
+    );
     expect_unit_error("\"light\"", "\"lite\"", "attributes", "unknown variant");
     let twice = format!("{MARINE}{MARINE}");
     let err = UnitTypes::parse("units.toml", &twice).unwrap_err();
-    assert!(err.message.contains("defined twice") && err.line > 10, "{err}");
+    assert!(
+        err.message.contains("defined twice") && err.line > 10,
+        "{err}"
+    );
 }
 
 #[test]
 fn missing_file_is_an_error_not_a_panic() {
     let err = Scenario::load(Path::new("no/such/file.toml"), &UnitTypes::shipped()).unwrap_err();
-    assert!(err.file.contains("no/such/file.toml") && err.message.contains("cannot read"), "{err}");
+    assert!(
+        err.file.contains("no/such/file.toml") && err.message.contains("cannot read"),
+        "{err}"
+    );
     let err = resolve_scenario("no-such-scenario", &UnitTypes::shipped()).unwrap_err();
     assert!(err.message.contains("shipped: 4m"), "{err}");
 }

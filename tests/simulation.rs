@@ -2,7 +2,7 @@
 //! physics effects, episodes and determinism.
 
 use bevy::math::Vec2;
-use skirmish::scenario::{resolve_scenario, Scenario, UnitType, UnitTypes};
+use skirmish::scenario::{Scenario, UnitType, UnitTypes, resolve_scenario};
 use skirmish::sim::*;
 
 fn scenario(name: &str) -> Scenario {
@@ -17,14 +17,24 @@ fn unit(name: &str) -> UnitType {
 fn sandbox() -> Simulation {
     let mut s = scenario("8m");
     s.time_limit_s = 600.0;
-    let mut sim = Simulation::with_options(s, 7, SimulationOptions { built_in_opponent: false });
+    let mut sim = Simulation::with_options(
+        s,
+        7,
+        SimulationOptions {
+            built_in_opponent: false,
+        },
+    );
     sim.clear_units();
     sim
 }
 
 /// A unit far from everything, so that neither side is empty.
 fn bystander(sim: &mut Simulation, side: Side) -> bevy::prelude::Entity {
-    let p = if side == Side::Enemy { Vec2::new(21.0, 15.0) } else { Vec2::new(1.0, 1.0) };
+    let p = if side == Side::Enemy {
+        Vec2::new(21.0, 15.0)
+    } else {
+        Vec2::new(1.0, 1.0)
+    };
     sim.spawn_unit(&unit("Marine"), side, p)
 }
 
@@ -34,7 +44,11 @@ fn get(sim: &mut Simulation, e: bevy::prelude::Entity) -> Option<UnitState> {
 
 fn run(sim: &mut Simulation, loops: u32) {
     for _ in 0..loops {
-        assert_eq!(sim.advance(1), EpisodeStatus::Running, "episode ended unexpectedly");
+        assert_eq!(
+            sim.advance(1),
+            EpisodeStatus::Running,
+            "episode ended unexpectedly"
+        );
     }
 }
 
@@ -49,15 +63,33 @@ fn damage_arithmetic_stalker_vs_marine() {
         range: u.weapon.range,
     };
     // Stalker on Marine: 13, no bonus (Marines are light), armour 0.
-    assert_eq!(damage_dealt(&weapon(&stalker), marine.attributes, 0.0, 0.0), (0.0, 13.0));
+    assert_eq!(
+        damage_dealt(&weapon(&stalker), marine.attributes, 0.0, 0.0),
+        (0.0, 13.0)
+    );
     // Stalker on Stalker: 13 + 5 vs armoured, all into 80 shields.
-    assert_eq!(damage_dealt(&weapon(&stalker), stalker.attributes, 80.0, 1.0), (18.0, 0.0));
+    assert_eq!(
+        damage_dealt(&weapon(&stalker), stalker.attributes, 80.0, 1.0),
+        (18.0, 0.0)
+    );
     // Marine on Stalker: shields take 6; with 2 shields left, 2 + (4 - 1 armour) = 3 health.
-    assert_eq!(damage_dealt(&weapon(&marine), stalker.attributes, 80.0, 1.0), (6.0, 0.0));
-    assert_eq!(damage_dealt(&weapon(&marine), stalker.attributes, 2.0, 1.0), (2.0, 3.0));
-    assert_eq!(damage_dealt(&weapon(&marine), stalker.attributes, 0.0, 1.0), (0.0, 5.0));
+    assert_eq!(
+        damage_dealt(&weapon(&marine), stalker.attributes, 80.0, 1.0),
+        (6.0, 0.0)
+    );
+    assert_eq!(
+        damage_dealt(&weapon(&marine), stalker.attributes, 2.0, 1.0),
+        (2.0, 3.0)
+    );
+    assert_eq!(
+        damage_dealt(&weapon(&marine), stalker.attributes, 0.0, 1.0),
+        (0.0, 5.0)
+    );
     // Armour never takes a hit below 0.5.
-    assert_eq!(damage_dealt(&weapon(&marine), stalker.attributes, 0.0, 10.0), (0.0, 0.5));
+    assert_eq!(
+        damage_dealt(&weapon(&marine), stalker.attributes, 0.0, 10.0),
+        (0.0, 0.5)
+    );
 
     // The same numbers in a fought exchange.
     let mut sim = sandbox();
@@ -80,7 +112,11 @@ fn range_is_edge_to_edge() {
         let b = sim.spawn_unit(&marine, Side::Enemy, Vec2::new(8.0 + distance, 8.0));
         run(&mut sim, 30);
         let (a, b) = (get(&mut sim, a).unwrap(), get(&mut sim, b).unwrap());
-        assert_eq!(a.health.current < 45.0 && b.health.current < 45.0, expect_fire, "centre distance {distance}");
+        assert_eq!(
+            a.health.current < 45.0 && b.health.current < 45.0,
+            expect_fire,
+            "centre distance {distance}"
+        );
     }
 }
 
@@ -106,7 +142,10 @@ fn cooldown_jitter_stays_within_bounds() {
     }
     let intervals: Vec<u32> = shots.windows(2).map(|w| w[1] - w[0]).collect();
     let base = unit("Marine").weapon.cooldown_loops(); // 13.664
-    assert!(intervals.iter().all(|i| (12..=16).contains(i)), "{intervals:?}");
+    assert!(
+        intervals.iter().all(|i| (12..=16).contains(i)),
+        "{intervals:?}"
+    );
     let mean = intervals.iter().sum::<u32>() as f32 / intervals.len() as f32;
     // Jitter is uniform in -1..=2 loops: the mean interval is the base + 0.5.
     assert!((mean - (base + 0.5)).abs() < 0.25, "mean interval {mean}");
@@ -125,10 +164,17 @@ fn attack_on_friend_then_shield_and_zerg_regeneration() {
     sim.order(marine, Order::AttackUnit(stalker)).unwrap();
     sim.order(other_marine, Order::AttackUnit(hydra)).unwrap();
     run(&mut sim, 1);
-    assert_eq!(get(&mut sim, stalker).unwrap().shields.current, 74.0, "AttackUnit on a friend damages it");
+    assert_eq!(
+        get(&mut sim, stalker).unwrap().shields.current,
+        74.0,
+        "AttackUnit on a friend damages it"
+    );
     // 12 damage, then already one loop of zerg regeneration.
     let hydra_health = get(&mut sim, hydra).unwrap().health.current;
-    assert!((hydra_health - (84.0 + 0.38 / 22.4)).abs() < 1e-4, "{hydra_health}");
+    assert!(
+        (hydra_health - (84.0 + 0.38 / 22.4)).abs() < 1e-4,
+        "{hydra_health}"
+    );
     sim.order(marine, Order::Idle).unwrap();
     sim.order(other_marine, Order::Idle).unwrap();
     // The Stalker was hit in loop 0: no regeneration until 160 loops have passed.
@@ -137,11 +183,17 @@ fn attack_on_friend_then_shield_and_zerg_regeneration() {
     run(&mut sim, 40);
     let shields = get(&mut sim, stalker).unwrap().shields.current;
     let expected = 74.0 + 40.0 * 2.8 / 22.4; // 2.8 per second after the delay
-    assert!((shields - expected).abs() < 0.2, "shields {shields}, expected about {expected}");
+    assert!(
+        (shields - expected).abs() < 0.2,
+        "shields {shields}, expected about {expected}"
+    );
     // Zerg: 0.38 hp per second, always.
     let hydra_health = get(&mut sim, hydra).unwrap().health.current;
     let expected = 84.0 + 0.38 * 200.0 / 22.4;
-    assert!((hydra_health - expected).abs() < 0.05, "hydralisk {hydra_health}, expected {expected}");
+    assert!(
+        (hydra_health - expected).abs() < 0.05,
+        "hydralisk {hydra_health}, expected {expected}"
+    );
     // Friendly fire provokes no retaliation.
     assert_eq!(get(&mut sim, stalker).unwrap().target, None);
 }
@@ -163,7 +215,13 @@ fn time_limit_goes_to_more_health_plus_shields() {
     for (damage, expected) in [(10.0, Outcome::Win), (0.0, Outcome::Draw)] {
         let mut s = scenario("8m");
         s.time_limit_s = 2.0;
-        let mut sim = Simulation::with_options(s.clone(), 1, SimulationOptions { built_in_opponent: false });
+        let mut sim = Simulation::with_options(
+            s.clone(),
+            1,
+            SimulationOptions {
+                built_in_opponent: false,
+            },
+        );
         sim.clear_units();
         sim.spawn_unit(&unit("Marine"), Side::Player, Vec2::new(2.0, 8.0));
         let enemy = sim.spawn_unit(&unit("Marine"), Side::Enemy, Vec2::new(20.0, 8.0));
@@ -182,15 +240,27 @@ fn move_ignores_enemies_while_attack_move_engages() {
         sentry_type.acquire_range = 0.1; // it will not notice the runner on its own
         sentry_type.help_radius = 0.0;
         let sentry = sim.spawn_unit(&sentry_type, Side::Enemy, Vec2::new(11.0, 8.0));
-        sim.order(sentry, Order::Move(Vec2::new(11.0, 8.0))).unwrap();
+        sim.order(sentry, Order::Move(Vec2::new(11.0, 8.0)))
+            .unwrap();
         let goal = Vec2::new(20.0, 4.0);
-        sim.order(runner, if attack { Order::AttackMove(goal) } else { Order::Move(goal) }).unwrap();
+        sim.order(
+            runner,
+            if attack {
+                Order::AttackMove(goal)
+            } else {
+                Order::Move(goal)
+            },
+        )
+        .unwrap();
         for _ in 0..80 {
             sim.advance(1);
         }
         let sentry_health = get(&mut sim, sentry).map_or(0.0, |u| u.health.current);
         if attack {
-            assert!(sentry_health < 45.0, "attack-move engages the enemy it meets");
+            assert!(
+                sentry_health < 45.0,
+                "attack-move engages the enemy it meets"
+            );
         } else {
             assert_eq!(sentry_health, 45.0, "move never fires");
             let r = get(&mut sim, runner).unwrap();
@@ -205,7 +275,8 @@ fn idle_units_acquire_respond_and_call_for_help() {
     let mut sim = sandbox();
     let guard = sim.spawn_unit(&unit("Marine"), Side::Player, Vec2::new(6.0, 8.0));
     let walker = sim.spawn_unit(&unit("Marine"), Side::Enemy, Vec2::new(18.0, 8.0));
-    sim.order(walker, Order::Move(Vec2::new(10.0, 8.0))).unwrap();
+    sim.order(walker, Order::Move(Vec2::new(10.0, 8.0)))
+        .unwrap();
     run(&mut sim, 60);
     assert_eq!(get(&mut sim, guard).unwrap().target, Some(walker));
     assert!(get(&mut sim, walker).unwrap().health.current < 45.0);
@@ -222,22 +293,40 @@ fn idle_units_acquire_respond_and_call_for_help() {
     assert!(get(&mut sim, victim).unwrap().health.current < 45.0);
     assert_eq!(get(&mut sim, victim).unwrap().target, Some(stalker));
     assert_eq!(get(&mut sim, ally).unwrap().target, Some(stalker));
-    assert_eq!(get(&mut sim, far).unwrap().target, None, "beyond the help radius");
+    assert_eq!(
+        get(&mut sim, far).unwrap().target,
+        None,
+        "beyond the help radius"
+    );
     run(&mut sim, 30);
-    assert!(get(&mut sim, stalker).unwrap().shields.current < 80.0, "the Marines closed in and fired");
+    assert!(
+        get(&mut sim, stalker).unwrap().shields.current < 80.0,
+        "the Marines closed in and fired"
+    );
 }
 
 #[test]
 fn built_in_opponent_reaches_and_fights_the_player() {
     let mut sim = Simulation::new(scenario("8m"), 3);
-    let enemies: Vec<_> = sim.units().into_iter().filter(|u| u.side == Side::Enemy).collect();
+    let enemies: Vec<_> = sim
+        .units()
+        .into_iter()
+        .filter(|u| u.side == Side::Enemy)
+        .collect();
     assert_eq!(enemies.len(), 8);
-    assert!(enemies.iter().all(|u| matches!(u.order, Order::AttackMove(_))));
+    assert!(
+        enemies
+            .iter()
+            .all(|u| matches!(u.order, Order::AttackMove(_)))
+    );
     let status = sim.advance(10_000);
     assert!(matches!(status, EpisodeStatus::Finished(_)));
     let survivors = sim.units();
     assert!(survivors.len() < 16, "units died");
-    assert!(sim.episode().game_loop < sim.scenario().time_limit_loops(), "fought to the end before the time limit");
+    assert!(
+        sim.episode().game_loop < sim.scenario().time_limit_loops(),
+        "fought to the end before the time limit"
+    );
 }
 
 #[test]
@@ -249,7 +338,13 @@ fn zerglings_surround_a_target_rather_than_stack() {
     let target = sim.spawn_unit(&post, Side::Enemy, Vec2::new(14.0, 8.0));
     let zergling = unit("Zergling");
     let lings: Vec<_> = (0..10)
-        .map(|i| sim.spawn_unit(&zergling, Side::Player, Vec2::new(4.0 + 0.8 * (i % 2) as f32, 6.0 + 0.8 * (i / 2) as f32)))
+        .map(|i| {
+            sim.spawn_unit(
+                &zergling,
+                Side::Player,
+                Vec2::new(4.0 + 0.8 * (i % 2) as f32, 6.0 + 0.8 * (i / 2) as f32),
+            )
+        })
         .collect();
     for &l in &lings {
         sim.order(l, Order::AttackUnit(target)).unwrap();
@@ -259,22 +354,37 @@ fn zerglings_surround_a_target_rather_than_stack() {
     let states: Vec<_> = lings.iter().map(|&l| get(&mut sim, l).unwrap()).collect();
     let attacking: Vec<_> = states
         .iter()
-        .filter(|z| edge_distance(z.position, z.radius, centre, post.radius) <= zergling.weapon.range + 0.02)
+        .filter(|z| {
+            edge_distance(z.position, z.radius, centre, post.radius) <= zergling.weapon.range + 0.02
+        })
         .collect();
-    assert!(attacking.len() >= 5, "only {} of 10 Zerglings reached the target", attacking.len());
+    assert!(
+        attacking.len() >= 5,
+        "only {} of 10 Zerglings reached the target",
+        attacking.len()
+    );
     // They spread around it: the attackers' directions cover more than half a turn.
-    let mut angles: Vec<f32> = attacking.iter().map(|z| (z.position - centre).to_angle()).collect();
+    let mut angles: Vec<f32> = attacking
+        .iter()
+        .map(|z| (z.position - centre).to_angle())
+        .collect();
     angles.sort_by(f32::total_cmp);
     let largest_gap = angles
         .windows(2)
         .map(|w| w[1] - w[0])
         .chain([angles[0] + std::f32::consts::TAU - angles[angles.len() - 1]])
         .fold(0.0f32, f32::max);
-    assert!(largest_gap < std::f32::consts::PI, "attackers bunched on one side: {angles:?}");
+    assert!(
+        largest_gap < std::f32::consts::PI,
+        "attackers bunched on one side: {angles:?}"
+    );
     // Crowded, pressing, but nobody stands inside anybody else.
     for (i, a) in states.iter().enumerate() {
         for b in &states[i + 1..] {
-            assert!(a.position.distance(b.position) > 0.8 * (a.radius + b.radius), "stacked Zerglings");
+            assert!(
+                a.position.distance(b.position) > 0.8 * (a.radius + b.radius),
+                "stacked Zerglings"
+            );
         }
     }
 }
@@ -340,4 +450,3 @@ fn ranged_count_is_drawn_per_episode_and_equal_on_both_sides() {
     }
     assert!(sizes.len() > 3, "{sizes:?}");
 }
-

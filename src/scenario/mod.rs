@@ -5,8 +5,8 @@ mod source;
 mod unit_types;
 
 pub use scenario::{
-    resolve_scenario, Army, Count, FeatureConfig, RewardConfig, RewardFormula, Scenario, SpawnConfig,
-    SHIPPED_SCENARIOS,
+    Army, Count, FeatureConfig, RewardConfig, RewardFormula, SHIPPED_SCENARIOS, Scenario,
+    SpawnConfig, resolve_scenario,
 };
 pub use source::AssetError;
-pub use unit_types::{Attribute, Attributes, UnitType, UnitTypes, WeaponStats, SHIPPED_UNIT_TYPES};
+pub use unit_types::{Attribute, Attributes, SHIPPED_UNIT_TYPES, UnitType, UnitTypes, WeaponStats};

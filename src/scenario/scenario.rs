@@ -38,7 +38,10 @@ pub struct Army {
 pub enum Count {
     Fixed(u32),
     /// Drawn uniformly per episode, both bounds included.
-    Range { min: u32, max: u32 },
+    Range {
+        min: u32,
+        max: u32,
+    },
 }
 
 impl Count {
@@ -91,8 +94,8 @@ impl Scenario {
     /// Loads a scenario file; unit type names are looked up in `unit_types`.
     pub fn load(path: &Path, unit_types: &UnitTypes) -> Result<Self, AssetError> {
         let file = path.display().to_string();
-        let text =
-            std::fs::read_to_string(path).map_err(|e| Source::new(&file, "").file_error("-", format!("cannot read: {e}")))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| Source::new(&file, "").file_error("-", format!("cannot read: {e}")))?;
         Self::parse(&file, &text, unit_types)
     }
 
@@ -173,7 +176,10 @@ struct RewardFile {
 
 impl Default for RewardFile {
     fn default() -> Self {
-        Self { formula: RewardFormula::Ltd2, win_bonus: 0.0 }
+        Self {
+            formula: RewardFormula::Ltd2,
+            win_bonus: 0.0,
+        }
     }
 }
 
@@ -187,12 +193,22 @@ struct FeaturesFile {
     buffs: bool,
 }
 
-fn integer_in(source: &Source, v: &Spanned<i64>, field: &str, lo: i64, hi: i64) -> Result<u32, AssetError> {
+fn integer_in(
+    source: &Source,
+    v: &Spanned<i64>,
+    field: &str,
+    lo: i64,
+    hi: i64,
+) -> Result<u32, AssetError> {
     let x = *v.get_ref();
     if (lo..=hi).contains(&x) {
         Ok(x as u32)
     } else {
-        Err(source.error(v.span(), field, format!("{x} is not allowed: must be between {lo} and {hi}")))
+        Err(source.error(
+            v.span(),
+            field,
+            format!("{x} is not allowed: must be between {lo} and {hi}"),
+        ))
     }
 }
 
@@ -202,19 +218,38 @@ fn thresholds(source: &Source, v: &Spanned<Vec<f32>>, field: &str) -> Result<Vec
     if list.iter().all(|x| x.is_finite() && *x > 0.0) && ascending {
         Ok(list.clone())
     } else {
-        Err(source.error(v.span(), field, format!("{list:?} is not allowed: thresholds must be positive and strictly increasing")))
+        Err(source.error(
+            v.span(),
+            field,
+            format!("{list:?} is not allowed: thresholds must be positive and strictly increasing"),
+        ))
     }
 }
 
 impl ScenarioFile {
     fn validate(&self, source: &Source, unit_types: &UnitTypes) -> Result<Scenario, AssetError> {
-        let check = Check { source, prefix: String::new() };
+        let check = Check {
+            source,
+            prefix: String::new(),
+        };
         let map_width = check.positive(&self.map.width, "map.width")?;
         let map_height = check.positive(&self.map.height, "map.height")?;
         let spawn = SpawnConfig {
-            edge_margin: self.spawn.edge_margin.as_ref().map_or(Ok(0.5), |v| check.non_negative(v, "spawn.edge_margin"))?,
-            separation: self.spawn.separation.as_ref().map_or(Ok(4.0), |v| check.non_negative(v, "spawn.separation"))?,
-            gap: self.spawn.gap.as_ref().map_or(Ok(0.15), |v| check.non_negative(v, "spawn.gap"))?,
+            edge_margin: self
+                .spawn
+                .edge_margin
+                .as_ref()
+                .map_or(Ok(0.5), |v| check.non_negative(v, "spawn.edge_margin"))?,
+            separation: self
+                .spawn
+                .separation
+                .as_ref()
+                .map_or(Ok(4.0), |v| check.non_negative(v, "spawn.separation"))?,
+            gap: self
+                .spawn
+                .gap
+                .as_ref()
+                .map_or(Ok(0.15), |v| check.non_negative(v, "spawn.gap"))?,
         };
         let mut armies = Vec::with_capacity(2);
         for (side, army) in [("player", &self.player), ("enemy", &self.enemy)] {
@@ -222,17 +257,29 @@ impl ScenarioFile {
                 source.error(
                     army.unit.span(),
                     &format!("{side}.unit"),
-                    format!("unknown unit type `{}` (known: {})", army.unit.get_ref(), unit_types.names().join(", ")),
+                    format!(
+                        "unknown unit type `{}` (known: {})",
+                        army.unit.get_ref(),
+                        unit_types.names().join(", ")
+                    ),
                 )
             })?;
             let count_field = format!("{side}.count");
-            let bad_count = |message: String| source.error(army.count.span(), &count_field, message);
+            let bad_count =
+                |message: String| source.error(army.count.span(), &count_field, message);
             let count = match *army.count.get_ref() {
                 CountFile::Fixed(n) if n >= 1 => Count::Fixed(n as u32),
-                CountFile::Range { min, max } if min >= 1 && min <= max => Count::Range { min: min as u32, max: max as u32 },
-                CountFile::Fixed(n) => return Err(bad_count(format!("{n} is not allowed: must be at least 1"))),
+                CountFile::Range { min, max } if min >= 1 && min <= max => Count::Range {
+                    min: min as u32,
+                    max: max as u32,
+                },
+                CountFile::Fixed(n) => {
+                    return Err(bad_count(format!("{n} is not allowed: must be at least 1")));
+                }
                 CountFile::Range { min, max } => {
-                    return Err(bad_count(format!("{{ min = {min}, max = {max} }} is not allowed: need 1 <= min <= max")));
+                    return Err(bad_count(format!(
+                        "{{ min = {min}, max = {max} }} is not allowed: need 1 <= min <= max"
+                    )));
                 }
             };
             // Each army must fit in its half of the map, clear of the edges and of the other
@@ -254,7 +301,10 @@ impl ScenarioFile {
                     spawn.edge_margin
                 )));
             }
-            armies.push(Army { unit: unit.clone(), count });
+            armies.push(Army {
+                unit: unit.clone(),
+                count,
+            });
         }
         let enemy = armies.pop().expect("two armies");
         let player = armies.pop().expect("two armies");
@@ -267,16 +317,37 @@ impl ScenarioFile {
             origin: source.file.to_string(),
             map_width,
             map_height,
-            camera_width: self.camera_width.as_ref().map_or(Ok(24.0), |v| check.positive(v, "camera_width"))?,
-            screen_size: self.screen_size.as_ref().map_or(Ok(84), |v| integer_in(source, v, "screen_size", 8, 1024))?,
-            step_mul: self.step_mul.as_ref().map_or(Ok(8), |v| integer_in(source, v, "step_mul", 1, 10_000))?,
-            time_limit_s: check.value(&self.time_limit_s, "time_limit_s", |x| x > 0.0 && x <= 3600.0, "in (0, 3600]")?,
+            camera_width: self
+                .camera_width
+                .as_ref()
+                .map_or(Ok(24.0), |v| check.positive(v, "camera_width"))?,
+            screen_size: self
+                .screen_size
+                .as_ref()
+                .map_or(Ok(84), |v| integer_in(source, v, "screen_size", 8, 1024))?,
+            step_mul: self
+                .step_mul
+                .as_ref()
+                .map_or(Ok(8), |v| integer_in(source, v, "step_mul", 1, 10_000))?,
+            time_limit_s: check.value(
+                &self.time_limit_s,
+                "time_limit_s",
+                |x| x > 0.0 && x <= 3600.0,
+                "in (0, 3600]",
+            )?,
             player,
             enemy,
             spawn,
-            reward: RewardConfig { formula: self.reward.formula, win_bonus: self.reward.win_bonus },
+            reward: RewardConfig {
+                formula: self.reward.formula,
+                win_bonus: self.reward.win_bonus,
+            },
             features: FeatureConfig {
-                hp_thresholds: thresholds(source, &self.features.hp_thresholds, "features.hp_thresholds")?,
+                hp_thresholds: thresholds(
+                    source,
+                    &self.features.hp_thresholds,
+                    "features.hp_thresholds",
+                )?,
                 shield_thresholds: match &self.features.shield_thresholds {
                     Some(v) => thresholds(source, v, "features.shield_thresholds")?,
                     None => Vec::new(),
@@ -323,7 +394,11 @@ pub fn resolve_scenario(arg: &str, unit_types: &UnitTypes) -> Result<Scenario, A
             field: "-".into(),
             message: format!(
                 "no such file, and not a shipped scenario (shipped: {})",
-                SHIPPED_SCENARIOS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
+                SHIPPED_SCENARIOS
+                    .iter()
+                    .map(|(n, _)| *n)
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ),
         }),
     }

@@ -72,7 +72,9 @@ impl<'a> Source<'a> {
     fn key_at(&self, offset: usize) -> Option<String> {
         let offset = offset.min(self.text.len());
         let start = self.text[..offset].rfind('\n').map_or(0, |i| i + 1);
-        let end = self.text[offset..].find('\n').map_or(self.text.len(), |i| offset + i);
+        let end = self.text[offset..]
+            .find('\n')
+            .map_or(self.text.len(), |i| offset + i);
         let line = self.text[start..end].trim();
         if let Some((key, _)) = line.split_once('=') {
             return Some(key.trim().to_string());

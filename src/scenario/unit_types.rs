@@ -85,12 +85,14 @@ pub const SHIPPED_UNIT_TYPES_FILE: &str = "assets/units.toml";
 
 impl UnitTypes {
     pub fn shipped() -> Self {
-        Self::parse(SHIPPED_UNIT_TYPES_FILE, SHIPPED_UNIT_TYPES).expect("shipped unit types are valid")
+        Self::parse(SHIPPED_UNIT_TYPES_FILE, SHIPPED_UNIT_TYPES)
+            .expect("shipped unit types are valid")
     }
 
     pub fn load(path: &std::path::Path) -> Result<Self, AssetError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| Source::new(&file, "").file_error("-", e.to_string()))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| Source::new(&file, "").file_error("-", e.to_string()))?;
         Self::parse(&file, &text)
     }
 
@@ -100,19 +102,30 @@ impl UnitTypes {
         let mut types: Vec<UnitType> = Vec::with_capacity(raw.unit.len());
         for entry in raw.unit {
             let unit = entry.validate(&source)?;
-            if types.iter().any(|t| t.name.eq_ignore_ascii_case(&unit.name)) {
-                return Err(source.error(entry.name.span(), "name", format!("unit type `{}` is defined twice", unit.name)));
+            if types
+                .iter()
+                .any(|t| t.name.eq_ignore_ascii_case(&unit.name))
+            {
+                return Err(source.error(
+                    entry.name.span(),
+                    "name",
+                    format!("unit type `{}` is defined twice", unit.name),
+                ));
             }
             types.push(unit);
         }
         if types.is_empty() {
-            return Err(source.file_error("unit", "no unit types defined (expected [[unit]] tables)"));
+            return Err(
+                source.file_error("unit", "no unit types defined (expected [[unit]] tables)")
+            );
         }
         Ok(Self { types })
     }
 
     pub fn get(&self, name: &str) -> Option<&UnitType> {
-        self.types.iter().find(|t| t.name.eq_ignore_ascii_case(name))
+        self.types
+            .iter()
+            .find(|t| t.name.eq_ignore_ascii_case(name))
     }
 
     pub fn names(&self) -> Vec<&str> {
@@ -177,12 +190,22 @@ pub(crate) struct Check<'s, 'a> {
 }
 
 impl Check<'_, '_> {
-    pub fn value(&self, v: &Spanned<f32>, field: &str, ok: impl Fn(f32) -> bool, rule: &str) -> Result<f32, AssetError> {
+    pub fn value(
+        &self,
+        v: &Spanned<f32>,
+        field: &str,
+        ok: impl Fn(f32) -> bool,
+        rule: &str,
+    ) -> Result<f32, AssetError> {
         let x = *v.get_ref();
         if x.is_finite() && ok(x) {
             Ok(x)
         } else {
-            Err(self.source.error(v.span(), &format!("{}{field}", self.prefix), format!("{x} is not allowed: must be {rule}")))
+            Err(self.source.error(
+                v.span(),
+                &format!("{}{field}", self.prefix),
+                format!("{x} is not allowed: must be {rule}"),
+            ))
         }
     }
     pub fn positive(&self, v: &Spanned<f32>, field: &str) -> Result<f32, AssetError> {
@@ -191,8 +214,14 @@ impl Check<'_, '_> {
     pub fn non_negative(&self, v: &Spanned<f32>, field: &str) -> Result<f32, AssetError> {
         self.value(v, field, |x| x >= 0.0, "at least 0")
     }
-    pub fn optional_non_negative(&self, v: &Option<Spanned<f32>>, field: &str, default: f32) -> Result<f32, AssetError> {
-        v.as_ref().map_or(Ok(default), |v| self.non_negative(v, field))
+    pub fn optional_non_negative(
+        &self,
+        v: &Option<Spanned<f32>>,
+        field: &str,
+        default: f32,
+    ) -> Result<f32, AssetError> {
+        v.as_ref()
+            .map_or(Ok(default), |v| self.non_negative(v, field))
     }
 }
 
@@ -202,14 +231,23 @@ impl UnitEntry {
         if name.is_empty() {
             return Err(source.error(self.name.span(), "name", "unit type name is empty"));
         }
-        let check = Check { source, prefix: String::new() };
+        let check = Check {
+            source,
+            prefix: String::new(),
+        };
         let hp = check.positive(&self.hp, "hp")?;
         let shields = check.optional_non_negative(&self.shields, "shields", 0.0)?;
-        let weapon_check = Check { source, prefix: "weapon.".into() };
+        let weapon_check = Check {
+            source,
+            prefix: "weapon.".into(),
+        };
         let weapon = WeaponStats {
             damage: weapon_check.positive(&self.weapon.damage, "damage")?,
             bonus: match &self.weapon.bonus {
-                Some(b) => Some((b.attribute, weapon_check.non_negative(&b.damage, "bonus.damage")?)),
+                Some(b) => Some((
+                    b.attribute,
+                    weapon_check.non_negative(&b.damage, "bonus.damage")?,
+                )),
                 None => None,
             },
             cooldown_s: weapon_check.positive(&self.weapon.cooldown_s, "cooldown_s")?,
@@ -228,9 +266,21 @@ impl UnitEntry {
             acquire_range: check.positive(&self.acquire_range, "acquire_range")?,
             help_radius: check.non_negative(&self.help_radius, "help_radius")?,
             leash: check.positive(&self.leash, "leash")?,
-            health_regen_per_s: check.optional_non_negative(&self.health_regen_per_s, "health_regen_per_s", 0.0)?,
-            shield_regen_per_s: check.optional_non_negative(&self.shield_regen_per_s, "shield_regen_per_s", 0.0)?,
-            shield_regen_delay_s: check.optional_non_negative(&self.shield_regen_delay_s, "shield_regen_delay_s", 0.0)?,
+            health_regen_per_s: check.optional_non_negative(
+                &self.health_regen_per_s,
+                "health_regen_per_s",
+                0.0,
+            )?,
+            shield_regen_per_s: check.optional_non_negative(
+                &self.shield_regen_per_s,
+                "shield_regen_per_s",
+                0.0,
+            )?,
+            shield_regen_delay_s: check.optional_non_negative(
+                &self.shield_regen_delay_s,
+                "shield_regen_delay_s",
+                0.0,
+            )?,
         })
     }
 }

@@ -43,17 +43,40 @@ pub const COOLDOWN_JITTER: std::ops::RangeInclusive<i32> = -1..=2;
 /// (shield armour 0); what reaches health is reduced by armour, to no less than 0.5.
 /// Returns (shield damage, health damage).
 pub fn damage_dealt(weapon: &Weapon, target: Attributes, shields: f32, armour: f32) -> (f32, f32) {
-    let bonus = weapon.bonus.filter(|(a, _)| target.contains(*a)).map_or(0.0, |(_, b)| b);
+    let bonus = weapon
+        .bonus
+        .filter(|(a, _)| target.contains(*a))
+        .map_or(0.0, |(_, b)| b);
     let raw = weapon.damage + bonus;
     let to_shields = raw.min(shields.max(0.0));
     let rest = raw - to_shields;
-    let to_health = if rest > 0.0 { (rest - armour).max(0.5) } else { 0.0 };
+    let to_health = if rest > 0.0 {
+        (rest - armour).max(0.5)
+    } else {
+        0.0
+    };
     (to_shields, to_health)
 }
 
 fn fire_weapons(
-    mut attackers: Query<(Entity, &Transform, &Radius, &Weapon, &Target, &mut WeaponCooldown)>,
-    mut victims: Query<(&Side, &Transform, &Radius, &UnitAttributes, &Armour, &mut Health, &mut Shields, &mut LastDamaged)>,
+    mut attackers: Query<(
+        Entity,
+        &Transform,
+        &Radius,
+        &Weapon,
+        &Target,
+        &mut WeaponCooldown,
+    )>,
+    mut victims: Query<(
+        &Side,
+        &Transform,
+        &Radius,
+        &UnitAttributes,
+        &Armour,
+        &mut Health,
+        &mut Shields,
+        &mut LastDamaged,
+    )>,
     episode: Res<EpisodeState>,
     mut rng: ResMut<SimRng>,
     mut hits: ResMut<HitLog>,
@@ -68,8 +91,16 @@ fn fire_weapons(
         if cooldown.0 > 0.0 {
             continue;
         }
-        let Ok((_, t, r, ..)) = victims.get(victim) else { continue };
-        if edge_distance(transform.translation.truncate(), radius.0, t.translation.truncate(), r.0) > weapon.range {
+        let Ok((_, t, r, ..)) = victims.get(victim) else {
+            continue;
+        };
+        if edge_distance(
+            transform.translation.truncate(),
+            radius.0,
+            t.translation.truncate(),
+            r.0,
+        ) > weapon.range
+        {
             continue;
         }
         let jitter = rng.0.random_range(COOLDOWN_JITTER) as f32;
@@ -78,10 +109,13 @@ fn fire_weapons(
         attacks.push((entity, victim, *weapon));
     }
     for (attacker, victim, weapon) in attacks.drain(..) {
-        let Ok((side, transform, _, attributes, armour, mut health, mut shields, mut last)) = victims.get_mut(victim) else {
+        let Ok((side, transform, _, attributes, armour, mut health, mut shields, mut last)) =
+            victims.get_mut(victim)
+        else {
             continue;
         };
-        let (to_shields, to_health) = damage_dealt(&weapon, attributes.0, shields.current, armour.0);
+        let (to_shields, to_health) =
+            damage_dealt(&weapon, attributes.0, shields.current, armour.0);
         shields.current -= to_shields;
         health.current -= to_health;
         last.0 = Some(episode.game_loop);

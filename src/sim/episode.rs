@@ -9,7 +9,7 @@ use rand_pcg::Pcg64Mcg;
 
 use super::components::*;
 use super::spawn;
-use super::{EpisodeStart, EpisodeStartSet, GameLoop, GameLoopSet, GAME_LOOPS_PER_SECOND};
+use super::{EpisodeStart, EpisodeStartSet, GAME_LOOPS_PER_SECOND, GameLoop, GameLoopSet};
 use crate::scenario::{Scenario, UnitType};
 
 /// The scenario being played.
@@ -54,9 +54,17 @@ pub struct EpisodePlugin;
 
 impl Plugin for EpisodePlugin {
     fn build(&self, app: &mut App) {
-        app.insert_resource(EpisodeState { index: 0, game_loop: 0, status: EpisodeStatus::Running, player_on_left: true })
-            .add_systems(EpisodeStart, spawn_armies.in_set(EpisodeStartSet::Spawn))
-            .add_systems(GameLoop, check_episode_end.in_set(GameLoopSet::EpisodeCheck));
+        app.insert_resource(EpisodeState {
+            index: 0,
+            game_loop: 0,
+            status: EpisodeStatus::Running,
+            player_on_left: true,
+        })
+        .add_systems(EpisodeStart, spawn_armies.in_set(EpisodeStartSet::Spawn))
+        .add_systems(
+            GameLoop,
+            check_episode_end.in_set(GameLoopSet::EpisodeCheck),
+        );
     }
 }
 
@@ -96,21 +104,44 @@ pub fn unit_bundle(unit: &Arc<UnitType>, side: Side, position: Vec2) -> impl Bun
         (
             side,
             UnitKind(unit.clone()),
-            Health { current: unit.hp, max: unit.hp },
-            Shields { current: unit.shields, max: unit.shields },
+            Health {
+                current: unit.hp,
+                max: unit.hp,
+            },
+            Shields {
+                current: unit.shields,
+                max: unit.shields,
+            },
             Armour(unit.armour),
             UnitAttributes(unit.attributes),
-            Weapon { damage: w.damage, bonus: w.bonus, cooldown_loops: w.cooldown_loops(), range: w.range },
+            Weapon {
+                damage: w.damage,
+                bonus: w.bonus,
+                cooldown_loops: w.cooldown_loops(),
+                range: w.range,
+            },
             Radius(unit.radius),
             Speed(unit.speed),
-            Awareness { acquire_range: unit.acquire_range, help_radius: unit.help_radius, leash: unit.leash },
+            Awareness {
+                acquire_range: unit.acquire_range,
+                help_radius: unit.help_radius,
+                leash: unit.leash,
+            },
             Regeneration {
                 health_per_loop: unit.health_regen_per_s / GAME_LOOPS_PER_SECOND,
                 shields_per_loop: unit.shield_regen_per_s / GAME_LOOPS_PER_SECOND,
-                shield_delay_loops: (unit.shield_regen_delay_s * GAME_LOOPS_PER_SECOND).round() as u32,
+                shield_delay_loops: (unit.shield_regen_delay_s * GAME_LOOPS_PER_SECOND).round()
+                    as u32,
             },
         ),
-        (Order::Idle, Target(None), Home(position), WeaponCooldown(0.0), LastDamaged(None), Selected(false)),
+        (
+            Order::Idle,
+            Target(None),
+            Home(position),
+            WeaponCooldown(0.0),
+            LastDamaged(None),
+            Selected(false),
+        ),
         (
             Transform::from_xyz(position.x, position.y, 0.0),
             RigidBody::Dynamic,
@@ -119,7 +150,10 @@ pub fn unit_bundle(unit: &Arc<UnitType>, side: Side, position: Vec2) -> impl Bun
             Velocity::zero(),
             Dominance::default(),
             // Frictionless contacts let crowded units slide around each other.
-            Friction { coefficient: 0.0, combine_rule: CoefficientCombineRule::Min },
+            Friction {
+                coefficient: 0.0,
+                combine_rule: CoefficientCombineRule::Min,
+            },
             Restitution::coefficient(0.0),
         ),
     )

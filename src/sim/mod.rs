@@ -15,13 +15,13 @@ pub mod spawn;
 use bevy::ecs::schedule::ScheduleLabel;
 use bevy::prelude::*;
 
-pub use combat::{damage_dealt, CombatPlugin, Hit, HitLog};
+pub use combat::{CombatPlugin, Hit, HitLog, damage_dealt};
 pub use components::*;
 pub use episode::{ActiveScenario, EpisodePlugin, EpisodeState, EpisodeStatus, Outcome, SimRng};
 pub use movement::MovementPlugin;
 pub use opponent::BuiltInOpponentPlugin;
 pub use orders::OrdersPlugin;
-pub use physics::{edge_distance, PhysicsPlugin};
+pub use physics::{PhysicsPlugin, edge_distance};
 pub use regeneration::RegenerationPlugin;
 pub use simulation::{OrderError, Simulation, SimulationOptions, UnitState};
 
@@ -101,6 +101,9 @@ impl Plugin for GameLoopPlugin {
             )
                 .chain(),
         );
-        app.configure_sets(EpisodeStart, (EpisodeStartSet::Spawn, EpisodeStartSet::Opening).chain());
+        app.configure_sets(
+            EpisodeStart,
+            (EpisodeStartSet::Spawn, EpisodeStartSet::Opening).chain(),
+        );
     }
 }

@@ -12,7 +12,7 @@ use bevy_rapier2d::prelude::{Dominance, Velocity};
 
 use super::components::*;
 use super::physics::edge_distance;
-use super::{GameLoop, GameLoopSet, GAME_LOOPS_PER_SECOND};
+use super::{GAME_LOOPS_PER_SECOND, GameLoop, GameLoopSet};
 
 pub struct MovementPlugin;
 
@@ -46,10 +46,23 @@ struct Body {
     standing: bool,
 }
 
-type SteerQuery<'a> =
-    (Entity, &'a Transform, &'a Radius, &'a Speed, &'a Weapon, &'a Order, &'a Target, &'a mut Velocity, &'a mut Dominance);
+type SteerQuery<'a> = (
+    Entity,
+    &'a Transform,
+    &'a Radius,
+    &'a Speed,
+    &'a Weapon,
+    &'a Order,
+    &'a Target,
+    &'a mut Velocity,
+    &'a mut Dominance,
+);
 
-fn steer(mut units: Query<SteerQuery>, mut bodies: Local<Vec<Body>>) {
+fn steer(
+    mut units: Query<SteerQuery>,
+    mut bodies: Local<Vec<Body>>,
+    mut scratch: Local<Vec<(Vec2, f32)>>,
+) {
     bodies.clear();
     bodies.extend(units.iter().map(|(entity, transform, radius, ..)| Body {
         entity,
@@ -58,34 +71,47 @@ fn steer(mut units: Query<SteerQuery>, mut bodies: Local<Vec<Body>>) {
         standing: false,
     }));
     bodies.sort_unstable_by_key(|b| b.entity);
-    let find = |bodies: &[Body], e: Entity| bodies.binary_search_by_key(&e, |b| b.entity).ok().map(|i| bodies[i]);
+    let find = |bodies: &[Body], e: Entity| {
+        bodies
+            .binary_search_by_key(&e, |b| b.entity)
+            .ok()
+            .map(|i| bodies[i])
+    };
 
     // First who stands still this loop, then where the others go.
     let goal_of = |bodies: &[Body], me: &Body, weapon: &Weapon, order: &Order, target: &Target| {
         let aimed = target.0.and_then(|t| find(bodies, t));
         match (aimed, order) {
             // In range: stand and fire (SC2 units stop to attack).
-            (Some(t), _) if edge_distance(me.position, me.radius, t.position, t.radius) <= weapon.range => None,
+            (Some(t), _)
+                if edge_distance(me.position, me.radius, t.position, t.radius) <= weapon.range =>
+            {
+                None
+            }
             (Some(t), _) => Some((t.position, Some(t))),
             (None, Order::Move(p) | Order::AttackMove(p)) => Some((*p, None)),
             (None, _) => None,
         }
     };
     for (entity, _, _, _, weapon, order, target, ..) in &units {
-        let i = bodies.binary_search_by_key(&entity, |b| b.entity).expect("every unit has a body");
+        let i = bodies
+            .binary_search_by_key(&entity, |b| b.entity)
+            .expect("every unit has a body");
         let me = bodies[i];
         bodies[i].standing = goal_of(&bodies, &me, weapon, order, target).is_none();
     }
 
     for (entity, _, _, speed, weapon, order, target, mut velocity, mut dominance) in &mut units {
         let me = find(&bodies, entity).expect("every unit has a body");
-        dominance.set_if_neq(Dominance { groups: if me.standing { HOLDING } else { MOVING } });
+        dominance.set_if_neq(Dominance {
+            groups: if me.standing { HOLDING } else { MOVING },
+        });
         let linear = match goal_of(&bodies, &me, weapon, order, target) {
             None => Vec2::ZERO,
             Some((goal, aimed)) => {
                 let mut goal = goal;
                 if let Some(t) = aimed.filter(|_| weapon.range < MELEE_RANGE) {
-                    goal = free_spot(&bodies, &me, &t, weapon.range).unwrap_or(goal);
+                    goal = free_spot(&bodies, &me, &t, weapon.range, &mut scratch).unwrap_or(goal);
                 }
                 let offset = goal - me.position;
                 let distance = offset.length();
@@ -94,7 +120,8 @@ fn steer(mut units: Query<SteerQuery>, mut bodies: Local<Vec<Body>>) {
                 } else {
                     let heading = offset / distance;
                     let pass_through = aimed.filter(|t| t.position == goal).map(|t| t.entity);
-                    let heading = blocker(&bodies, &me, goal, pass_through).map_or(heading, |b| around(&me, &b, heading));
+                    let heading = blocker(&bodies, &me, goal, pass_through)
+                        .map_or(heading, |b| around(&me, &b, heading));
                     // Never overshoot the goal within one loop.
                     heading * speed.0.min(distance * GAME_LOOPS_PER_SECOND)
                 }
@@ -120,7 +147,10 @@ fn blocker(bodies: &[Body], me: &Body, goal: Vec2, except: Option<Entity>) -> Op
             let ahead = offset.dot(heading);
             let reach = me.radius + b.radius;
             let lateral = heading.perp_dot(offset).abs();
-            (ahead > 0.0 && ahead < goal_distance && lateral < IN_THE_WAY * reach && offset.length() < reach + LOOKAHEAD)
+            (ahead > 0.0
+                && ahead < goal_distance
+                && lateral < IN_THE_WAY * reach
+                && offset.length() < reach + LOOKAHEAD)
                 .then_some((ahead, *b))
         })
         .min_by(|(a, _), (b, _)| a.total_cmp(b))
@@ -128,14 +158,38 @@ fn blocker(bodies: &[Body], me: &Body, goal: Vec2, except: Option<Entity>) -> Op
 }
 
 /// The nearest spot from which `me` could hit `target` that no other unit occupies.
-fn free_spot(bodies: &[Body], me: &Body, target: &Body, range: f32) -> Option<Vec2> {
+fn free_spot(
+    bodies: &[Body],
+    me: &Body,
+    target: &Body,
+    range: f32,
+    near: &mut Vec<(Vec2, f32)>,
+) -> Option<Vec2> {
     let ring = target.radius + me.radius + range * 0.5;
+    // Only units near the ring can occupy a spot on it.
+    near.clear();
+    near.extend(
+        bodies
+            .iter()
+            .filter(|b| {
+                b.entity != me.entity
+                    && b.position.distance(target.position) < ring + me.radius + b.radius
+            })
+            .map(|b| (b.position, b.radius)),
+    );
     (0..SPOTS)
-        .map(|i| target.position + Vec2::from_angle(i as f32 * std::f32::consts::TAU / SPOTS as f32) * ring)
-        .filter(|spot| {
-            bodies.iter().all(|b| b.entity == me.entity || b.position.distance(*spot) >= b.radius + me.radius - SQUEEZE)
+        .map(|i| {
+            target.position
+                + Vec2::from_angle(i as f32 * std::f32::consts::TAU / SPOTS as f32) * ring
         })
-        .min_by(|a, b| a.distance_squared(me.position).total_cmp(&b.distance_squared(me.position)))
+        .filter(|spot| {
+            near.iter()
+                .all(|(p, r)| p.distance(*spot) >= r + me.radius - SQUEEZE)
+        })
+        .min_by(|a, b| {
+            a.distance_squared(me.position)
+                .total_cmp(&b.distance_squared(me.position))
+        })
 }
 
 /// The tangent of the blocker's edge on the side the goal lies (ties: by entity, so that
@@ -143,6 +197,14 @@ fn free_spot(bodies: &[Body], me: &Body, target: &Body, range: f32) -> Option<Ve
 fn around(me: &Body, blocker: &Body, heading: Vec2) -> Vec2 {
     let normal = (blocker.position - me.position).normalize_or_zero();
     let side = heading.perp_dot(normal);
-    let clockwise = if side.abs() > 1e-3 { side > 0.0 } else { me.entity.index_u32() % 2 == 0 };
-    if clockwise { Vec2::new(normal.y, -normal.x) } else { Vec2::new(-normal.y, normal.x) }
+    let clockwise = if side.abs() > 1e-3 {
+        side > 0.0
+    } else {
+        me.entity.index_u32() % 2 == 0
+    };
+    if clockwise {
+        Vec2::new(normal.y, -normal.x)
+    } else {
+        Vec2::new(-normal.y, normal.x)
+    }
 }

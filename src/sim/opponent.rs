@@ -10,7 +10,10 @@ pub struct BuiltInOpponentPlugin;
 
 impl Plugin for BuiltInOpponentPlugin {
     fn build(&self, app: &mut App) {
-        app.add_systems(EpisodeStart, attack_move_to_player.in_set(EpisodeStartSet::Opening));
+        app.add_systems(
+            EpisodeStart,
+            attack_move_to_player.in_set(EpisodeStartSet::Opening),
+        );
     }
 }
 
@@ -18,7 +21,9 @@ fn attack_move_to_player(mut units: Query<(&Side, &Transform, &mut Order)>) {
     let (sum, count) = units
         .iter()
         .filter(|(side, ..)| **side == Side::Player)
-        .fold((Vec2::ZERO, 0u32), |(sum, n), (_, t, _)| (sum + t.translation.truncate(), n + 1));
+        .fold((Vec2::ZERO, 0u32), |(sum, n), (_, t, _)| {
+            (sum + t.translation.truncate(), n + 1)
+        });
     if count == 0 {
         return;
     }

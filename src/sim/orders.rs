@@ -41,23 +41,49 @@ struct Seen {
 }
 
 fn resolve_orders(
-    mut units: Query<(Entity, &Side, &Transform, &Radius, &Weapon, &Awareness, &mut Order, &mut Target, &mut Home)>,
+    mut units: Query<(
+        Entity,
+        &Side,
+        &Transform,
+        &Radius,
+        &Weapon,
+        &Awareness,
+        &mut Order,
+        &mut Target,
+        &mut Home,
+    )>,
     mut hits: ResMut<HitLog>,
     mut seen: Local<Vec<Seen>>,
 ) {
     seen.clear();
-    seen.extend(units.iter().map(|(entity, side, transform, radius, weapon, ..)| Seen {
-        entity,
-        side: *side,
-        position: transform.translation.truncate(),
-        radius: radius.0,
-        armed: weapon.damage > 0.0,
-    }));
+    seen.extend(
+        units
+            .iter()
+            .map(|(entity, side, transform, radius, weapon, ..)| Seen {
+                entity,
+                side: *side,
+                position: transform.translation.truncate(),
+                radius: radius.0,
+                armed: weapon.damage > 0.0,
+            }),
+    );
     seen.sort_unstable_by_key(|s| s.entity);
-    let find = |e: Entity| seen.binary_search_by_key(&e, |s| s.entity).ok().map(|i| seen[i]);
+    let find = |e: Entity| {
+        seen.binary_search_by_key(&e, |s| s.entity)
+            .ok()
+            .map(|i| seen[i])
+    };
 
-    for (entity, side, transform, radius, weapon, awareness, mut order, mut target, mut home) in &mut units {
-        let me = Seen { entity, side: *side, position: transform.translation.truncate(), radius: radius.0, armed: true };
+    for (entity, side, transform, radius, weapon, awareness, mut order, mut target, mut home) in
+        &mut units
+    {
+        let me = Seen {
+            entity,
+            side: *side,
+            position: transform.translation.truncate(),
+            radius: radius.0,
+            armed: true,
+        };
         let current = target.0.and_then(find);
         let in_weapon_range =
             |t: &Seen| edge_distance(me.position, me.radius, t.position, t.radius) <= weapon.range;
@@ -65,7 +91,12 @@ fn resolve_orders(
         let acquire = || {
             seen.iter()
                 .filter(|s| s.side != me.side)
-                .map(|s| (s, edge_distance(me.position, me.radius, s.position, s.radius)))
+                .map(|s| {
+                    (
+                        s,
+                        edge_distance(me.position, me.radius, s.position, s.radius),
+                    )
+                })
                 .filter(|(_, d)| *d <= awareness.acquire_range)
                 .min_by(|(a, da), (b, db)| b.armed.cmp(&a.armed).then(da.total_cmp(db)))
                 .map(|(s, _)| s.entity)
@@ -74,7 +105,8 @@ fn resolve_orders(
         let attacker = || {
             hits.0.iter().find_map(|hit| {
                 let near = hit.victim == me.entity
-                    || (hit.victim_side == me.side && hit.victim_position.distance(me.position) <= awareness.help_radius);
+                    || (hit.victim_side == me.side
+                        && hit.victim_position.distance(me.position) <= awareness.help_radius);
                 let alive = find(hit.attacker).is_some_and(|a| a.side != me.side);
                 (near && alive).then_some(hit.attacker)
             })
@@ -93,7 +125,9 @@ fn resolve_orders(
                 }
             }
             Order::AttackMove(goal) => {
-                let keep = current.filter(|t| t.side != me.side && in_weapon_range(t)).map(|t| t.entity);
+                let keep = current
+                    .filter(|t| t.side != me.side && in_weapon_range(t))
+                    .map(|t| t.entity);
                 let chosen = keep.or_else(acquire).or_else(attacker);
                 if chosen.is_none() && arrived(me.position, me.radius, goal) {
                     (Order::Idle, None)
@@ -107,7 +141,12 @@ fn resolve_orders(
                     (Order::Move(home.0), None)
                 } else {
                     let keep = current.filter(|t| t.side != me.side);
-                    let chosen = keep.filter(|t| in_weapon_range(t)).map(|t| t.entity).or_else(acquire).or_else(|| keep.map(|t| t.entity)).or_else(attacker);
+                    let chosen = keep
+                        .filter(|t| in_weapon_range(t))
+                        .map(|t| t.entity)
+                        .or_else(acquire)
+                        .or_else(|| keep.map(|t| t.entity))
+                        .or_else(attacker);
                     if chosen.is_none() {
                         home.0 = me.position;
                     }

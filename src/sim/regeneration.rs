@@ -14,13 +14,18 @@ impl Plugin for RegenerationPlugin {
     }
 }
 
-fn regenerate(episode: Res<EpisodeState>, mut units: Query<(&Regeneration, &LastDamaged, &mut Health, &mut Shields)>) {
+fn regenerate(
+    episode: Res<EpisodeState>,
+    mut units: Query<(&Regeneration, &LastDamaged, &mut Health, &mut Shields)>,
+) {
     let now = episode.game_loop;
     for (regen, last_damaged, mut health, mut shields) in &mut units {
         if regen.health_per_loop > 0.0 && health.current > 0.0 && health.current < health.max {
             health.current = (health.current + regen.health_per_loop).min(health.max);
         }
-        let quiet = last_damaged.0.is_none_or(|at| now.saturating_sub(at) >= regen.shield_delay_loops);
+        let quiet = last_damaged
+            .0
+            .is_none_or(|at| now.saturating_sub(at) >= regen.shield_delay_loops);
         if regen.shields_per_loop > 0.0 && quiet && shields.current < shields.max {
             shields.current = (shields.current + regen.shields_per_loop).min(shields.max);
         }

@@ -10,7 +10,7 @@ use bevy::prelude::*;
 use super::components::*;
 use bevy_rapier2d::plugin::context::RapierRigidBodySet;
 
-use super::episode::{unit_bundle, ActiveScenario, EpisodeState, EpisodeStatus, SimRng};
+use super::episode::{ActiveScenario, EpisodeState, EpisodeStatus, SimRng, unit_bundle};
 use super::{BuiltInOpponentPlugin, EpisodeStart, GameLoop, SimulationPlugins};
 use crate::scenario::{Scenario, UnitType};
 
@@ -23,7 +23,9 @@ pub struct SimulationOptions {
 
 impl Default for SimulationOptions {
     fn default() -> Self {
-        Self { built_in_opponent: true }
+        Self {
+            built_in_opponent: true,
+        }
     }
 }
 
@@ -83,7 +85,9 @@ impl Simulation {
     pub fn with_options(scenario: Scenario, seed: u64, options: SimulationOptions) -> Self {
         let scenario = Arc::new(scenario);
         let mut app = App::new();
-        app.insert_resource(ActiveScenario(scenario.clone())).insert_resource(SimRng::new(seed)).add_plugins(SimulationPlugins);
+        app.insert_resource(ActiveScenario(scenario.clone()))
+            .insert_resource(SimRng::new(seed))
+            .add_plugins(SimulationPlugins);
         if options.built_in_opponent {
             app.add_plugins(BuiltInOpponentPlugin);
         }
@@ -92,7 +96,11 @@ impl Simulation {
         app.cleanup();
         app.update();
         let units = app.world_mut().query::<UnitQuery>();
-        let mut sim = Self { app, units, scenario };
+        let mut sim = Self {
+            app,
+            units,
+            scenario,
+        };
         sim.reset();
         sim
     }
@@ -134,19 +142,29 @@ impl Simulation {
 
     pub fn order(&mut self, unit: Entity, order: Order) -> Result<(), OrderError> {
         match order {
-            Order::Move(p) | Order::AttackMove(p) if !p.is_finite() => return Err(OrderError::BadPoint(p.x, p.y)),
+            Order::Move(p) | Order::AttackMove(p) if !p.is_finite() => {
+                return Err(OrderError::BadPoint(p.x, p.y));
+            }
             Order::AttackUnit(t) if t == unit => return Err(OrderError::SelfTarget(unit)),
-            Order::AttackUnit(t) if self.app.world().get::<Side>(t).is_none() => return Err(OrderError::NoSuchTarget(t)),
+            Order::AttackUnit(t) if self.app.world().get::<Side>(t).is_none() => {
+                return Err(OrderError::NoSuchTarget(t));
+            }
             _ => {}
         }
         let world = self.app.world_mut();
-        let mut current = world.get_mut::<Order>(unit).ok_or(OrderError::NoSuchUnit(unit))?;
+        let mut current = world
+            .get_mut::<Order>(unit)
+            .ok_or(OrderError::NoSuchUnit(unit))?;
         *current = order;
         Ok(())
     }
 
     pub fn set_selected(&mut self, unit: Entity, selected: bool) -> Result<(), OrderError> {
-        let mut current = self.app.world_mut().get_mut::<Selected>(unit).ok_or(OrderError::NoSuchUnit(unit))?;
+        let mut current = self
+            .app
+            .world_mut()
+            .get_mut::<Selected>(unit)
+            .ok_or(OrderError::NoSuchUnit(unit))?;
         current.set_if_neq(Selected(selected));
         Ok(())
     }
@@ -154,7 +172,10 @@ impl Simulation {
     /// Removes every unit (for hand-built situations; the episode keeps running).
     pub fn clear_units(&mut self) {
         let world = self.app.world_mut();
-        let units: Vec<Entity> = world.query_filtered::<Entity, With<Side>>().iter(world).collect();
+        let units: Vec<Entity> = world
+            .query_filtered::<Entity, With<Side>>()
+            .iter(world)
+            .collect();
         for unit in units {
             world.despawn(unit);
         }
@@ -162,13 +183,20 @@ impl Simulation {
 
     /// Places one idle unit (for hand-built situations: tests, tutorials, the viewer).
     pub fn spawn_unit(&mut self, unit_type: &UnitType, side: Side, position: Vec2) -> Entity {
-        self.app.world_mut().spawn(unit_bundle(&Arc::new(unit_type.clone()), side, position)).id()
+        self.app
+            .world_mut()
+            .spawn(unit_bundle(&Arc::new(unit_type.clone()), side, position))
+            .id()
     }
 
     /// Bodies in the rapier world (units and map edges), to check that removals reach physics.
     pub fn physics_bodies(&mut self) -> usize {
         let world = self.app.world_mut();
-        world.query::<&RapierRigidBodySet>().iter(world).map(|set| set.bodies.len()).sum()
+        world
+            .query::<&RapierRigidBodySet>()
+            .iter(world)
+            .map(|set| set.bodies.len())
+            .sum()
     }
 
     /// All living units, in a deterministic order.
@@ -176,19 +204,33 @@ impl Simulation {
         let mut units: Vec<UnitState> = self
             .units
             .iter(self.app.world())
-            .map(|(entity, side, kind, transform, radius, health, shields, order, target, cooldown, selected)| UnitState {
-                entity,
-                side: *side,
-                unit_type: kind.0.clone(),
-                position: transform.translation.truncate(),
-                radius: radius.0,
-                health: *health,
-                shields: *shields,
-                order: *order,
-                target: target.0,
-                weapon_cooldown: cooldown.0,
-                selected: selected.0,
-            })
+            .map(
+                |(
+                    entity,
+                    side,
+                    kind,
+                    transform,
+                    radius,
+                    health,
+                    shields,
+                    order,
+                    target,
+                    cooldown,
+                    selected,
+                )| UnitState {
+                    entity,
+                    side: *side,
+                    unit_type: kind.0.clone(),
+                    position: transform.translation.truncate(),
+                    radius: radius.0,
+                    health: *health,
+                    shields: *shields,
+                    order: *order,
+                    target: target.0,
+                    weapon_cooldown: cooldown.0,
+                    selected: selected.0,
+                },
+            )
             .collect();
         units.sort_by_key(|u| (u.side, u.entity));
         units
@@ -202,7 +244,13 @@ impl Simulation {
         (episode.index, episode.game_loop).hash(&mut hasher);
         for u in self.units() {
             (u.entity, u.side).hash(&mut hasher);
-            for x in [u.position.x, u.position.y, u.health.current, u.shields.current, u.weapon_cooldown] {
+            for x in [
+                u.position.x,
+                u.position.y,
+                u.health.current,
+                u.shields.current,
+                u.weapon_cooldown,
+            ] {
                 x.to_bits().hash(&mut hasher);
             }
         }

@@ -25,14 +25,24 @@ pub fn draw_count(count: Count, rng: &mut Pcg64Mcg) -> u32 {
 /// Draws both armies' positions for one episode.
 pub fn layout(scenario: &Scenario, rng: &mut Pcg64Mcg) -> Layout {
     let player_count = draw_count(scenario.player.count, rng);
-    let enemy_count = if scenario.mirrored() { player_count } else { draw_count(scenario.enemy.count, rng) };
+    let enemy_count = if scenario.mirrored() {
+        player_count
+    } else {
+        draw_count(scenario.enemy.count, rng)
+    };
     let player_on_left = rng.random_bool(0.5);
     let spawn = scenario.spawn;
     let (w, h) = (scenario.map_width, scenario.map_height);
     let reflect = |p: Vec2| Vec2::new(w, h) - p;
 
     let room = half_room(scenario);
-    let player_shape = cluster_within(player_count, scenario.player.unit.radius, spawn.gap, room, rng);
+    let player_shape = cluster_within(
+        player_count,
+        scenario.player.unit.radius,
+        spawn.gap,
+        room,
+        rng,
+    );
     let extent = shape_extent(&player_shape, scenario.player.unit.radius);
     // Centre of the player's cluster as if it were on the left; mirrored below if not.
     let x_lo = spawn.edge_margin + extent.x;
@@ -43,16 +53,28 @@ pub fn layout(scenario: &Scenario, rng: &mut Pcg64Mcg) -> Layout {
     if !player_on_left {
         centre = reflect(centre);
     }
-    let player: Vec<Vec2> =
-        player_shape.iter().map(|o| centre + if player_on_left { *o } else { -*o }).collect();
+    let player: Vec<Vec2> = player_shape
+        .iter()
+        .map(|o| centre + if player_on_left { *o } else { -*o })
+        .collect();
     let enemy = if scenario.mirrored() {
         player.iter().map(|p| reflect(*p)).collect()
     } else {
-        let shape = cluster_within(enemy_count, scenario.enemy.unit.radius, spawn.gap, room, rng);
+        let shape = cluster_within(
+            enemy_count,
+            scenario.enemy.unit.radius,
+            spawn.gap,
+            room,
+            rng,
+        );
         let enemy_centre = reflect(centre);
         shape.iter().map(|o| enemy_centre + *o).collect()
     };
-    Layout { player_on_left, player, enemy }
+    Layout {
+        player_on_left,
+        player,
+        enemy,
+    }
 }
 
 /// Half-width and half-height a cluster may take: its side of the map, less the edge
@@ -70,7 +92,13 @@ pub fn half_room_of(map_width: f32, map_height: f32, spawn: &SpawnConfig) -> Vec
 
 /// A random cluster that fits in `room` (half extents); after a few misses, the densest
 /// arrangement. Validation guarantees that the densest one fits.
-pub fn cluster_within(count: u32, radius: f32, gap: f32, room: Vec2, rng: &mut Pcg64Mcg) -> Vec<Vec2> {
+pub fn cluster_within(
+    count: u32,
+    radius: f32,
+    gap: f32,
+    room: Vec2,
+    rng: &mut Pcg64Mcg,
+) -> Vec<Vec2> {
     const TRIES: usize = 20;
     for _ in 0..TRIES {
         let shape = cluster(count, radius, gap, rng);
@@ -88,25 +116,38 @@ pub fn densest_cluster(count: u32, radius: f32, gap: f32) -> Vec<Vec2> {
     let mut lattice: Vec<Vec2> = (-rings..=rings)
         .flat_map(|row| {
             (-rings..=rings).map(move |col| {
-                Vec2::new((col as f32 + 0.5 * (row.rem_euclid(2)) as f32) * spacing, row as f32 * spacing * 0.866_025_4)
+                Vec2::new(
+                    (col as f32 + 0.5 * (row.rem_euclid(2)) as f32) * spacing,
+                    row as f32 * spacing * 0.866_025_4,
+                )
             })
         })
         .collect();
-    lattice.sort_by(|a, b| a.length_squared().total_cmp(&b.length_squared()).then(a.to_angle().total_cmp(&b.to_angle())));
+    lattice.sort_by(|a, b| {
+        a.length_squared()
+            .total_cmp(&b.length_squared())
+            .then(a.to_angle().total_cmp(&b.to_angle()))
+    });
     lattice.truncate(count as usize);
     recentre(&mut lattice);
     lattice
 }
 
 fn recentre(points: &mut [Vec2]) {
-    let (min, max) = points.iter().fold((Vec2::MAX, Vec2::MIN), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+    let (min, max) = points.iter().fold((Vec2::MAX, Vec2::MIN), |(lo, hi), p| {
+        (lo.min(*p), hi.max(*p))
+    });
     let mid = (min + max) / 2.0;
     points.iter_mut().for_each(|p| *p -= mid);
 }
 
 /// Uniform in [lo, hi]; the midpoint when the interval is empty (validation keeps that rare).
 fn uniform(rng: &mut Pcg64Mcg, lo: f32, hi: f32) -> f32 {
-    if hi > lo { rng.random_range(lo..=hi) } else { (lo + hi) / 2.0 }
+    if hi > lo {
+        rng.random_range(lo..=hi)
+    } else {
+        (lo + hi) / 2.0
+    }
 }
 
 /// A compact blob of `count` non-overlapping circles, centred on the origin. Grows by
@@ -128,7 +169,9 @@ pub fn cluster(count: u32, radius: f32, gap: f32, rng: &mut Pcg64Mcg) -> Vec<Vec
             let anchor = points[rng.random_range(0..points.len())];
             let angle = rng.random_range(0.0..std::f32::consts::TAU);
             let candidate = anchor + Vec2::from_angle(angle) * spacing * 1.0001;
-            let free = points.iter().all(|p| p.distance_squared(candidate) >= spacing * spacing);
+            let free = points
+                .iter()
+                .all(|p| p.distance_squared(candidate) >= spacing * spacing);
             let d = candidate.distance_squared(centroid);
             if free && best.is_none_or(|(bd, _)| d < bd) {
                 best = Some((d, candidate));
@@ -157,7 +200,10 @@ mod tests {
     fn assert_no_overlap(pts: &[Vec2], r: f32) {
         for (i, a) in pts.iter().enumerate() {
             for b in &pts[i + 1..] {
-                assert!(a.distance(*b) >= 2.0 * r + 0.15 - 1e-4, "{a} and {b} overlap");
+                assert!(
+                    a.distance(*b) >= 2.0 * r + 0.15 - 1e-4,
+                    "{a} and {b} overlap"
+                );
             }
         }
     }
