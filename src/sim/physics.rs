@@ -3,6 +3,8 @@
 
 use bevy::math::Vec2;
 use bevy::prelude::*;
+use bevy_rapier2d::plugin::PhysicsSet;
+use bevy_rapier2d::plugin::systems as rapier_systems;
 use bevy_rapier2d::prelude::*;
 use bevy_rapier2d::rapier::geometry::{BroadPhaseBvh, BvhOptimizationStrategy};
 
@@ -37,7 +39,28 @@ impl Plugin for PhysicsPlugin {
                         },
                     },
                 )
-                .in_schedule(GameLoop),
+                .in_schedule(GameLoop)
+                .with_default_system_setup(false),
+        );
+        // bevy_rapier's generic sync (every transform, scale, mass and property change of
+        // every body, in both directions) cost more than a third of a game loop here.
+        // Units only ever change their velocity and dominance, and only their position
+        // comes back: a lean two-way sync does that, bevy_rapier does the rest.
+        app.add_systems(
+            GameLoop,
+            (
+                (
+                    place_new_bodies,
+                    rapier_systems::sync_removals,
+                    rapier_systems::init_rigid_bodies,
+                    rapier_systems::init_colliders,
+                    push_to_rapier,
+                )
+                    .chain()
+                    .in_set(PhysicsSet::SyncBackend),
+                rapier_systems::step_simulation::<NoUserData>.in_set(PhysicsSet::StepSimulation),
+                pull_from_rapier.in_set(PhysicsSet::Writeback),
+            ),
         );
         app.add_systems(EpisodeStart, set_up_world.in_set(EpisodeStartSet::Spawn));
     }
@@ -79,6 +102,50 @@ fn set_up_world(
             Friction::coefficient(0.0),
             Transform::from_xyz(x, y, 0.0),
         ));
+    }
+}
+
+/// rapier creates a body where its `GlobalTransform` says; nothing else here reads it.
+fn place_new_bodies(mut bodies: Query<(&Transform, &mut GlobalTransform), Added<RigidBody>>) {
+    for (transform, mut global) in &mut bodies {
+        *global = GlobalTransform::from(*transform);
+    }
+}
+
+/// The velocity a unit wants (set by the movement phase) and whether it holds its ground.
+/// Pushed every loop: contacts change a body's velocity during a step, the wish stands.
+fn push_to_rapier(
+    mut rigid_bodies: Single<&mut RapierRigidBodySet>,
+    units: Query<(&RapierRigidBodyHandle, &Velocity, Option<Ref<Dominance>>)>,
+) {
+    for (handle, velocity, dominance) in &units {
+        let Some(body) = rigid_bodies.bodies.get_mut(handle.0) else {
+            continue;
+        };
+        if body.linvel() != velocity.linear {
+            body.set_linvel(velocity.linear, true);
+        }
+        if let Some(dominance) = dominance.filter(|d| d.is_changed()) {
+            body.set_dominance_group(dominance.groups);
+        }
+    }
+}
+
+/// Positions after the step, written only where they changed (so that change detection
+/// means something).
+fn pull_from_rapier(
+    rigid_bodies: Single<&RapierRigidBodySet>,
+    mut units: Query<(&RapierRigidBodyHandle, &mut Transform)>,
+) {
+    for (handle, mut transform) in &mut units {
+        let Some(body) = rigid_bodies.bodies.get(handle.0) else {
+            continue;
+        };
+        let position = body.translation();
+        if transform.translation.truncate() != position {
+            transform.translation.x = position.x;
+            transform.translation.y = position.y;
+        }
     }
 }
 
