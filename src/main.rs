@@ -113,7 +113,9 @@ fn simulate(scenario: Scenario, episodes: u32, seed: u64) -> anyhow::Result<()> 
     anyhow::ensure!(episodes >= 1, "--episodes must be at least 1");
     let name = scenario.name.clone();
     let mut sim = Simulation::new(scenario, seed);
-    let (mut counts, mut loops) = ([0u32; 3], 0u64);
+    let (mut counts, mut loops, mut time_limited) = ([0u32; 3], 0u64, 0u32);
+    // Folds every episode's final state: equal checksums mean identical episodes.
+    let mut checksum = 0u64;
     for _ in 0..episodes {
         let outcome = loop {
             if let EpisodeStatus::Finished(outcome) = sim.advance(u32::MAX) {
@@ -121,11 +123,13 @@ fn simulate(scenario: Scenario, episodes: u32, seed: u64) -> anyhow::Result<()> 
             }
         };
         loops += sim.episode().game_loop as u64;
+        time_limited += u32::from(sim.episode().game_loop >= sim.scenario().time_limit_loops());
         counts[outcome as usize] += 1;
+        checksum = checksum.rotate_left(5) ^ sim.state_hash();
     }
     let mean_s = loops as f64 / episodes as f64 / skirmish::sim::GAME_LOOPS_PER_SECOND as f64;
     println!(
-        "{name}: {episodes} episodes (seed {seed}), player idle vs the built-in opponent\n  wins {}  draws {}  losses {}\n  mean episode length {:.1} game seconds ({:.0} game loops)",
+        "{name}: {episodes} episodes (seed {seed}), player idle vs the built-in opponent\n  wins {}  draws {}  losses {}\n  mean episode length {:.1} game seconds ({:.0} game loops), {time_limited} reached the time limit\n  checksum {checksum:016x}",
         counts[Outcome::Win as usize],
         counts[Outcome::Draw as usize],
         counts[Outcome::Loss as usize],
