@@ -13,7 +13,7 @@ use crate::sim::spawn;
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
     pub name: String,
-    /// Where the scenario came from (a path, or `shipped:NAME`), for messages.
+    /// The file the scenario came from (shipped ones: `scenarios/NAME.toml`), for messages.
     pub origin: String,
     pub map_width: f32,
     pub map_height: f32,

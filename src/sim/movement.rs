@@ -42,8 +42,15 @@ struct Body {
     entity: Entity,
     position: Vec2,
     radius: f32,
-    /// Holds its ground this loop (firing, or nothing to do): others path around it.
-    standing: bool,
+    /// Where it heads this loop and the unit it chases, if any; `None`: it holds its
+    /// ground (firing, or nothing to do) and others path around it.
+    goal: Option<(Vec2, Option<Entity>)>,
+}
+
+impl Body {
+    fn standing(&self) -> bool {
+        self.goal.is_none()
+    }
 }
 
 type SteerQuery<'a> = (
@@ -68,48 +75,38 @@ fn steer(
         entity,
         position: transform.translation.truncate(),
         radius: radius.0,
-        standing: false,
+        goal: None,
     }));
     bodies.sort_unstable_by_key(|b| b.entity);
-    let find = |bodies: &[Body], e: Entity| {
-        bodies
-            .binary_search_by_key(&e, |b| b.entity)
-            .ok()
-            .map(|i| bodies[i])
-    };
+    let index = |bodies: &[Body], e: Entity| bodies.binary_search_by_key(&e, |b| b.entity).ok();
 
-    // First who stands still this loop, then where the others go.
-    let goal_of = |bodies: &[Body], me: &Body, weapon: &Weapon, order: &Order, target: &Target| {
-        let aimed = target.0.and_then(|t| find(bodies, t));
-        match (aimed, order) {
+    // First where everyone goes (and so who stands still), then how they get there.
+    for (entity, _, _, _, weapon, order, target, ..) in &units {
+        let me = index(&bodies, entity).expect("every unit has a body");
+        let aimed = target.0.and_then(|t| index(&bodies, t)).map(|t| bodies[t]);
+        bodies[me].goal = match (aimed, order) {
             // In range: stand and fire (SC2 units stop to attack).
             (Some(t), _)
-                if edge_distance(me.position, me.radius, t.position, t.radius) <= weapon.range =>
+                if edge_distance(bodies[me].position, bodies[me].radius, t.position, t.radius)
+                    <= weapon.range =>
             {
                 None
             }
-            (Some(t), _) => Some((t.position, Some(t))),
+            (Some(t), _) => Some((t.position, Some(t.entity))),
             (None, Order::Move(p) | Order::AttackMove(p)) => Some((*p, None)),
             (None, _) => None,
-        }
-    };
-    for (entity, _, _, _, weapon, order, target, ..) in &units {
-        let i = bodies
-            .binary_search_by_key(&entity, |b| b.entity)
-            .expect("every unit has a body");
-        let me = bodies[i];
-        bodies[i].standing = goal_of(&bodies, &me, weapon, order, target).is_none();
+        };
     }
 
-    for (entity, _, _, speed, weapon, order, target, mut velocity, mut dominance) in &mut units {
-        let me = find(&bodies, entity).expect("every unit has a body");
+    for (entity, _, _, speed, weapon, _, _, mut velocity, mut dominance) in &mut units {
+        let me = bodies[index(&bodies, entity).expect("every unit has a body")];
         dominance.set_if_neq(Dominance {
-            groups: if me.standing { HOLDING } else { MOVING },
+            groups: if me.standing() { HOLDING } else { MOVING },
         });
-        let linear = match goal_of(&bodies, &me, weapon, order, target) {
+        let linear = match me.goal {
             None => Vec2::ZERO,
-            Some((goal, aimed)) => {
-                let mut goal = goal;
+            Some((mut goal, aimed)) => {
+                let aimed = aimed.and_then(|t| index(&bodies, t)).map(|t| bodies[t]);
                 if let Some(t) = aimed.filter(|_| weapon.range < MELEE_RANGE) {
                     goal = free_spot(&bodies, &me, &t, weapon.range, &mut scratch).unwrap_or(goal);
                 }
@@ -141,7 +138,7 @@ fn blocker(bodies: &[Body], me: &Body, goal: Vec2, except: Option<Entity>) -> Op
     let heading = offset / goal_distance.max(1e-6);
     bodies
         .iter()
-        .filter(|b| b.standing && b.entity != me.entity && Some(b.entity) != except)
+        .filter(|b| b.standing() && b.entity != me.entity && Some(b.entity) != except)
         .filter_map(|b| {
             let offset = b.position - me.position;
             let ahead = offset.dot(heading);

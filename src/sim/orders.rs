@@ -82,7 +82,7 @@ fn resolve_orders(
             side: *side,
             position: transform.translation.truncate(),
             radius: radius.0,
-            armed: true,
+            armed: weapon.damage > 0.0,
         };
         let current = target.0.and_then(find);
         let in_weapon_range =
