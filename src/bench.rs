@@ -16,7 +16,8 @@ use serde::Serialize;
 use crate::scenario::Scenario;
 use crate::sim::spawn::{self, Layout};
 use crate::sim::{
-    EpisodeStart, GameLoop, GameLoopPlugin, GameLoopSet, PhysicsPlugin, SimRng, Simulation,
+    ActiveScenario, EpisodeStart, GameLoop, GameLoopPlugin, GameLoopSet, PhysicsPlugin, SimRng,
+    Simulation, run_game_loop, start_headless,
 };
 
 #[derive(Debug, Clone, Serialize)]
@@ -114,13 +115,11 @@ impl BarePhysics {
     fn new(scenario: &Scenario, seed: u64, episode_loops: u32) -> Self {
         let scenario = Arc::new(scenario.clone());
         let mut app = App::new();
-        app.insert_resource(crate::sim::ActiveScenario(scenario.clone()))
+        app.insert_resource(ActiveScenario(scenario.clone()))
             .insert_resource(SimRng::new(seed))
             .add_plugins((GameLoopPlugin, PhysicsPlugin))
             .add_systems(GameLoop, steer_bare.in_set(GameLoopSet::Movement));
-        app.finish();
-        app.cleanup();
-        app.update();
+        start_headless(&mut app);
         let mut bare = Self {
             app,
             scenario,
@@ -173,9 +172,7 @@ impl BarePhysics {
 
     fn advance(&mut self, loops: u32) {
         for _ in 0..loops {
-            let world = self.app.world_mut();
-            world.run_schedule(GameLoop);
-            world.clear_trackers();
+            run_game_loop(self.app.world_mut());
             self.loops += 1;
             if self.loops % self.episode_loops == 0 {
                 self.respawn();

@@ -63,6 +63,21 @@ pub enum EpisodeStartSet {
     Opening,
 }
 
+/// Finishes a headless app: one `update` runs the startup schedules (rapier creates its
+/// context there); from then on the driver runs [`GameLoop`] itself.
+pub fn start_headless(app: &mut App) {
+    app.finish();
+    app.cleanup();
+    app.update();
+}
+
+/// One game loop, plus the tracker upkeep that `App::update` would otherwise do (keeps
+/// change detection and removal buffers bounded).
+pub fn run_game_loop(world: &mut World) {
+    world.run_schedule(GameLoop);
+    world.clear_trackers();
+}
+
 /// Every plugin of the headless simulation except the opponent, which is pluggable.
 pub struct SimulationPlugins;
 

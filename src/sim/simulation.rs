@@ -11,7 +11,9 @@ use super::components::*;
 use bevy_rapier2d::plugin::context::RapierRigidBodySet;
 
 use super::episode::{ActiveScenario, EpisodeState, EpisodeStatus, SimRng, unit_bundle};
-use super::{BuiltInOpponentPlugin, EpisodeStart, GameLoop, SimulationPlugins};
+use super::{
+    BuiltInOpponentPlugin, EpisodeStart, SimulationPlugins, run_game_loop, start_headless,
+};
 use crate::scenario::{Scenario, UnitType};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -91,10 +93,7 @@ impl Simulation {
         if options.built_in_opponent {
             app.add_plugins(BuiltInOpponentPlugin);
         }
-        // The first update runs the startup schedules (rapier creates its context there).
-        app.finish();
-        app.cleanup();
-        app.update();
+        start_headless(&mut app);
         let units = app.world_mut().query::<UnitQuery>();
         let mut sim = Self {
             app,
@@ -121,10 +120,7 @@ impl Simulation {
             self.reset();
         }
         for _ in 0..loops {
-            let world = self.app.world_mut();
-            world.run_schedule(GameLoop);
-            // Keeps change detection and removal buffers bounded without `App::update`.
-            world.clear_trackers();
+            run_game_loop(self.app.world_mut());
             if self.status() != EpisodeStatus::Running {
                 break;
             }
