@@ -73,8 +73,10 @@ type UnitQuery = (
     &'static Selected,
 );
 
+/// Holds the `World` of a built app (schedules included) rather than the `App`, whose
+/// runner is not `Send`: a simulation can then move to whichever thread steps it.
 pub struct Simulation {
-    app: App,
+    world: World,
     units: QueryState<UnitQuery>,
     scenario: Arc<Scenario>,
 }
@@ -94,9 +96,10 @@ impl Simulation {
             app.add_plugins(BuiltInOpponentPlugin);
         }
         start_headless(&mut app);
-        let units = app.world_mut().query::<UnitQuery>();
+        let mut world = std::mem::take(app.world_mut());
+        let units = world.query::<UnitQuery>();
         let mut sim = Self {
-            app,
+            world,
             units,
             scenario,
         };
@@ -110,7 +113,7 @@ impl Simulation {
 
     /// Starts a new episode with a new random layout.
     pub fn reset(&mut self) {
-        self.app.world_mut().run_schedule(EpisodeStart);
+        self.world.run_schedule(EpisodeStart);
     }
 
     /// Runs up to `loops` game loops, stopping early when the episode ends. Called on a
@@ -120,7 +123,7 @@ impl Simulation {
             self.reset();
         }
         for _ in 0..loops {
-            run_game_loop(self.app.world_mut());
+            run_game_loop(&mut self.world);
             if self.status() != EpisodeStatus::Running {
                 break;
             }
@@ -133,7 +136,7 @@ impl Simulation {
     }
 
     pub fn episode(&self) -> &EpisodeState {
-        self.app.world().resource::<EpisodeState>()
+        self.world.resource::<EpisodeState>()
     }
 
     pub fn order(&mut self, unit: Entity, order: Order) -> Result<(), OrderError> {
@@ -142,12 +145,12 @@ impl Simulation {
                 return Err(OrderError::BadPoint(p.x, p.y));
             }
             Order::AttackUnit(t) if t == unit => return Err(OrderError::SelfTarget(unit)),
-            Order::AttackUnit(t) if self.app.world().get::<Side>(t).is_none() => {
+            Order::AttackUnit(t) if self.world.get::<Side>(t).is_none() => {
                 return Err(OrderError::NoSuchTarget(t));
             }
             _ => {}
         }
-        let world = self.app.world_mut();
+        let world = &mut self.world;
         let mut current = world
             .get_mut::<Order>(unit)
             .ok_or(OrderError::NoSuchUnit(unit))?;
@@ -157,8 +160,7 @@ impl Simulation {
 
     pub fn set_selected(&mut self, unit: Entity, selected: bool) -> Result<(), OrderError> {
         let mut current = self
-            .app
-            .world_mut()
+            .world
             .get_mut::<Selected>(unit)
             .ok_or(OrderError::NoSuchUnit(unit))?;
         current.set_if_neq(Selected(selected));
@@ -167,7 +169,7 @@ impl Simulation {
 
     /// Removes every unit (for hand-built situations; the episode keeps running).
     pub fn clear_units(&mut self) {
-        let world = self.app.world_mut();
+        let world = &mut self.world;
         let units: Vec<Entity> = world
             .query_filtered::<Entity, With<Side>>()
             .iter(world)
@@ -179,15 +181,14 @@ impl Simulation {
 
     /// Places one idle unit (for hand-built situations: tests, tutorials, the viewer).
     pub fn spawn_unit(&mut self, unit_type: &UnitType, side: Side, position: Vec2) -> Entity {
-        self.app
-            .world_mut()
+        self.world
             .spawn(unit_bundle(&Arc::new(unit_type.clone()), side, position))
             .id()
     }
 
     /// Bodies in the rapier world (units and map edges), to check that removals reach physics.
     pub fn physics_bodies(&mut self) -> usize {
-        let world = self.app.world_mut();
+        let world = &mut self.world;
         world
             .query::<&RapierRigidBodySet>()
             .iter(world)
@@ -199,7 +200,7 @@ impl Simulation {
     pub fn units(&mut self) -> Vec<UnitState> {
         let mut units: Vec<UnitState> = self
             .units
-            .iter(self.app.world())
+            .iter(&self.world)
             .map(
                 |(
                     entity,
@@ -255,10 +256,10 @@ impl Simulation {
 
     /// Direct access for layers built on top (the environment, the viewer).
     pub fn world(&self) -> &World {
-        self.app.world()
+        &self.world
     }
 
     pub fn world_mut(&mut self) -> &mut World {
-        self.app.world_mut()
+        &mut self.world
     }
 }
