@@ -3,8 +3,14 @@
 //!
 //! - [`scenario`]: unit types and scenarios as asset files.
 //! - [`sim`]: the deterministic headless combat simulator (Bevy ECS + rapier2d).
-//! - [`bench`]: the simulation benchmark and its bare-physics baseline.
+//! - [`env`]: the PySC2-shaped environment (feature layers, actions, reward, `VecEnv`).
+//! - [`players`]: the `Player` trait and the scripted baselines.
+//! - [`eval`]: score tables of players on scenarios.
+//! - [`bench`]: simulation and environment benchmarks.
 
 pub mod bench;
+pub mod env;
+pub mod eval;
+pub mod players;
 pub mod scenario;
 pub mod sim;

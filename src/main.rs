@@ -4,7 +4,8 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 
-use skirmish::scenario::{Scenario, UnitTypes, resolve_scenario};
+use skirmish::players::Scripted;
+use skirmish::scenario::{SHIPPED_SCENARIOS, Scenario, UnitTypes, resolve_scenario};
 use skirmish::sim::{EpisodeStatus, Outcome, Simulation};
 
 /// StarCraft II-style combat micro for deep RL, without StarCraft II.
@@ -22,9 +23,34 @@ struct Cli {
 enum Command {
     /// Play episodes with the player's units idle against the built-in opponent.
     Simulate(SimulateArgs),
+    /// Score table of scripted players on scenarios.
+    Eval(EvalArgs),
     /// Benchmarks.
     #[command(subcommand)]
     Bench(BenchCommand),
+}
+
+#[derive(Args)]
+struct EvalArgs {
+    /// Scripted player(s): na, r, ra, awn (repeat or separate with commas).
+    #[arg(long, value_enum, value_delimiter = ',', required = true)]
+    player: Vec<Scripted>,
+    /// Scenario file(s) or shipped name(s); `all`: the 16 fixed-size shipped scenarios.
+    #[arg(long, value_delimiter = ',', required = true)]
+    scenario: Vec<String>,
+    #[arg(long, default_value_t = 1000)]
+    episodes: u32,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Also write the table as JSON (a list of rows).
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Also write the table as CSV.
+    #[arg(long)]
+    csv: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -42,6 +68,8 @@ struct SimulateArgs {
 enum BenchCommand {
     /// Headless simulation speed with idle player units, against bare rapier physics.
     Sim(BenchSimArgs),
+    /// Environment speed: full observations, the RA player.
+    Env(BenchSimArgs),
 }
 
 #[derive(Args)]
@@ -75,12 +103,48 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         None => UnitTypes::shipped(),
     };
     let load = |arg: &str| -> anyhow::Result<Scenario> { Ok(resolve_scenario(arg, &unit_types)?) };
+    let scenarios = |args: &[String]| -> anyhow::Result<Vec<Scenario>> {
+        let mut out = Vec::new();
+        for arg in args {
+            if arg == "all" {
+                for (name, _) in SHIPPED_SCENARIOS
+                    .iter()
+                    .filter(|(name, _)| *name != "4-32m")
+                {
+                    out.push(load(name)?);
+                }
+            } else {
+                out.push(load(arg)?);
+            }
+        }
+        Ok(out)
+    };
     match cli.command.unwrap_or(Command::Simulate(SimulateArgs {
         scenario: "8m".into(),
         episodes: 100,
         seed: 0,
     })) {
         Command::Simulate(args) => simulate(load(&args.scenario)?, args.episodes, args.seed),
+        Command::Eval(args) => eval(&scenarios(&args.scenario)?, &args),
+        Command::Bench(BenchCommand::Env(args)) => {
+            anyhow::ensure!(args.threads >= 1, "--threads must be at least 1");
+            anyhow::ensure!(args.seconds > 0.0, "--seconds must be positive");
+            let report =
+                skirmish::bench::bench_env(&load(&args.scenario)?, args.seconds, args.threads);
+            if args.json {
+                println!("{}", serde_json::to_string(&report)?);
+            } else {
+                println!(
+                    "{}: {} thread(s), {}x{} observations, RA player: {:.0} agent steps/s",
+                    report.scenario,
+                    report.threads,
+                    report.screen,
+                    report.screen,
+                    report.agent_steps_per_s
+                );
+            }
+            Ok(())
+        }
         Command::Bench(BenchCommand::Sim(args)) => {
             anyhow::ensure!(args.threads >= 1, "--threads must be at least 1");
             anyhow::ensure!(args.seconds > 0.0, "--seconds must be positive");
@@ -107,6 +171,54 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+fn eval(scenarios: &[Scenario], args: &EvalArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(args.episodes >= 1, "--episodes must be at least 1");
+    let threads = args
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    anyhow::ensure!(threads >= 1, "--threads must be at least 1");
+    let total = scenarios.len() as u64 * args.player.len() as u64 * args.episodes as u64;
+    let progress = indicatif::ProgressBar::new(total).with_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} episodes  {per_sec}  eta {eta}  {msg}",
+        )
+        .expect("a valid template"),
+    );
+    let start = std::time::Instant::now();
+    let mut rows = Vec::new();
+    for scenario in scenarios {
+        for &player in &args.player {
+            progress.set_message(format!("{} {}", scenario.name, player.name()));
+            let row = skirmish::eval::evaluate(
+                scenario,
+                player.name(),
+                &|seed| player.player(seed),
+                args.episodes,
+                args.seed,
+                threads,
+                &progress,
+            )?;
+            rows.push(row);
+        }
+    }
+    progress.finish_and_clear();
+    print!("{}", skirmish::eval::markdown(&rows));
+    eprintln!(
+        "{total} episodes in {:.1} s (seed {}, {threads} threads)",
+        start.elapsed().as_secs_f64(),
+        args.seed
+    );
+    if let Some(path) = &args.json {
+        std::fs::write(path, serde_json::to_string_pretty(&rows)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    if let Some(path) = &args.csv {
+        skirmish::eval::write_csv(&rows, path)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
 }
 
 fn simulate(scenario: Scenario, episodes: u32, seed: u64) -> anyhow::Result<()> {

@@ -1,0 +1,323 @@
+//! `Env`: one simulation seen and driven as PySC2 would.
+
+use std::sync::Arc;
+
+use super::action::{Action, ActionError, FunctionId, Point};
+use super::features::CompactState;
+use super::reward::RewardScale;
+use super::screen::{Camera, Layer, PixelMap, feature_layers};
+use crate::scenario::{FeatureConfig, Scenario};
+use crate::sim::{EpisodeStatus, Order, Outcome, Side, Simulation, UnitState};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum StepType {
+    First,
+    Mid,
+    Last,
+}
+
+#[derive(Debug, Clone)]
+pub struct TimeStep {
+    pub step_type: StepType,
+    pub reward: f32,
+    /// 1 during the episode, 0 on the last step.
+    pub discount: f32,
+    pub observation: Arc<Observation>,
+    /// On the last step: how the episode ended.
+    pub outcome: Option<Outcome>,
+}
+
+impl TimeStep {
+    pub fn last(&self) -> bool {
+        self.step_type == StepType::Last
+    }
+}
+
+/// What the agent sees after a step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observation {
+    /// Screen size S.
+    pub size: usize,
+    /// PySC2's `feature_screen`: `Layer::ALL.len()` layers of S x S, layer-major, each
+    /// row-major `(y, x)` with the origin top-left.
+    pub feature_screen: Vec<u16>,
+    pub available_actions: Vec<FunctionId>,
+    /// Game loops played in this episode.
+    pub game_loop: u32,
+    pub own_units: u32,
+    pub enemy_units: u32,
+    /// The units on the field, in the order the pixel map refers to them.
+    pub units: Vec<UnitState>,
+    pub pixels: PixelMap,
+}
+
+impl Observation {
+    fn new(camera: &Camera, units: Vec<UnitState>, game_loop: u32) -> Self {
+        let pixels = PixelMap::rasterise(camera, &units);
+        let feature_screen = feature_layers(&pixels, &units);
+        let own_units = units.iter().filter(|u| u.side == Side::Player).count() as u32;
+        let enemy_units = units.len() as u32 - own_units;
+        let any_selected = units.iter().any(|u| u.side == Side::Player && u.selected);
+        let available_actions = FunctionId::ALL
+            .into_iter()
+            .filter(|f| match f {
+                FunctionId::NoOp | FunctionId::SelectRect => true,
+                FunctionId::SelectArmy => own_units > 0,
+                FunctionId::AttackScreen | FunctionId::MoveScreen => any_selected,
+            })
+            .collect();
+        Self {
+            size: camera.size,
+            feature_screen,
+            available_actions,
+            game_loop,
+            own_units,
+            enemy_units,
+            units,
+            pixels,
+        }
+    }
+
+    pub fn layer(&self, layer: Layer) -> &[u16] {
+        let cells = self.size * self.size;
+        &self.feature_screen[layer as usize * cells..(layer as usize + 1) * cells]
+    }
+
+    pub fn at(&self, layer: Layer, x: usize, y: usize) -> u16 {
+        self.layer(layer)[y * self.size + x]
+    }
+
+    /// The unit a click on this pixel hits.
+    pub fn unit_at(&self, p: Point) -> Option<&UnitState> {
+        self.pixels
+            .unit_at(p.x as usize, p.y as usize)
+            .map(|i| &self.units[i])
+    }
+
+    pub fn is_available(&self, function: FunctionId) -> bool {
+        self.available_actions.contains(&function)
+    }
+
+    /// 1.0 / 0.0 per function, in `FunctionId::ALL` order.
+    pub fn available_mask(&self) -> Vec<f32> {
+        FunctionId::ALL
+            .iter()
+            .map(|f| if self.is_available(*f) { 1.0 } else { 0.0 })
+            .collect()
+    }
+
+    pub fn compact(&self, config: &FeatureConfig) -> CompactState {
+        CompactState::from_layers(&self.feature_screen, self.size, config)
+    }
+
+    /// The network input (C x S x S, channel-major).
+    pub fn feature_tensor(&self, config: &FeatureConfig) -> Vec<f32> {
+        self.compact(config).to_tensor(config)
+    }
+}
+
+pub struct Env {
+    sim: Simulation,
+    camera: Camera,
+    scale: RewardScale,
+    step_mul: u32,
+    observation: Arc<Observation>,
+    /// Army value (normalised) at the last observation.
+    value: f32,
+    /// The last step returned was `Last`: the next one starts an episode.
+    episode_over: bool,
+    /// No step has been taken in the current episode yet.
+    fresh: bool,
+}
+
+impl Env {
+    pub fn new(scenario: Scenario, seed: u64) -> Self {
+        Self::from_simulation(Simulation::new(scenario, seed))
+    }
+
+    /// Wraps a simulation (e.g. one with hand-placed units, or without the built-in opponent).
+    pub fn from_simulation(mut sim: Simulation) -> Self {
+        let camera = Camera::of(sim.scenario());
+        let scale = RewardScale::of(sim.scenario());
+        let step_mul = sim.scenario().step_mul;
+        let units = sim.units();
+        let observation = Arc::new(Observation::new(&camera, units, sim.episode().game_loop));
+        let value = scale.army_value(&observation.units);
+        Self {
+            sim,
+            camera,
+            scale,
+            step_mul,
+            observation,
+            value,
+            episode_over: false,
+            fresh: true,
+        }
+    }
+
+    pub fn scenario(&self) -> &Scenario {
+        self.sim.scenario()
+    }
+
+    pub fn simulation(&mut self) -> &mut Simulation {
+        &mut self.sim
+    }
+
+    pub fn camera(&self) -> &Camera {
+        &self.camera
+    }
+
+    pub fn observation(&self) -> &Arc<Observation> {
+        &self.observation
+    }
+
+    /// Starts an episode (a new random layout) and returns its first step.
+    pub fn reset(&mut self) -> TimeStep {
+        if !self.fresh {
+            self.sim.reset();
+        }
+        self.fresh = true;
+        self.episode_over = false;
+        self.observe();
+        self.value = self.scale.army_value(&self.observation.units);
+        TimeStep {
+            step_type: StepType::First,
+            reward: 0.0,
+            discount: 1.0,
+            observation: self.observation.clone(),
+            outcome: None,
+        }
+    }
+
+    /// Applies the action, plays `step_mul` game loops and observes. After a `Last` step
+    /// it starts the next episode instead (and returns its `First` step). An invalid
+    /// action is rejected and changes nothing.
+    pub fn step(&mut self, action: &Action) -> Result<TimeStep, ActionError> {
+        if self.episode_over {
+            return Ok(self.reset());
+        }
+        self.validate(action)?;
+        self.apply(action);
+        self.fresh = false;
+        let status = self.sim.advance(self.step_mul);
+        self.observe();
+        let value = self.scale.army_value(&self.observation.units);
+        let mut reward = value - self.value;
+        self.value = value;
+        let outcome = match status {
+            EpisodeStatus::Finished(outcome) => Some(outcome),
+            EpisodeStatus::Running => None,
+        };
+        if let Some(outcome) = outcome {
+            reward += self.scale.terminal(outcome);
+            self.episode_over = true;
+        }
+        Ok(TimeStep {
+            step_type: if outcome.is_some() {
+                StepType::Last
+            } else {
+                StepType::Mid
+            },
+            reward,
+            discount: if outcome.is_some() { 0.0 } else { 1.0 },
+            observation: self.observation.clone(),
+            outcome,
+        })
+    }
+
+    fn observe(&mut self) {
+        let units = self.sim.units();
+        self.observation = Arc::new(Observation::new(
+            &self.camera,
+            units,
+            self.sim.episode().game_loop,
+        ));
+    }
+
+    pub fn validate(&self, action: &Action) -> Result<(), ActionError> {
+        let obs = &self.observation;
+        if !obs.is_available(action.function) {
+            let available = obs
+                .available_actions
+                .iter()
+                .map(|f| format!("{} ({})", f.name(), f.id()))
+                .collect::<Vec<_>>();
+            return Err(ActionError::Unavailable {
+                function: action.function,
+                available: available.join(", "),
+            });
+        }
+        let expected = action.function.points();
+        if action.points.iter().take(expected).any(Option::is_none)
+            || action.points.iter().skip(expected).any(Option::is_some)
+        {
+            return Err(ActionError::WrongArguments {
+                function: action.function,
+                expected,
+            });
+        }
+        for p in action.points.iter().flatten() {
+            if !self.camera.on_screen(p.x as i64, p.y as i64) {
+                return Err(ActionError::OffScreen {
+                    x: p.x,
+                    y: p.y,
+                    size: obs.size,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    fn apply(&mut self, action: &Action) {
+        let obs = self.observation.clone();
+        let own = || obs.units.iter().filter(|u| u.side == Side::Player);
+        let point = |i: usize| action.points[i].expect("validated");
+        match action.function {
+            FunctionId::NoOp => {}
+            FunctionId::SelectArmy => {
+                for u in own() {
+                    self.select(u, true);
+                }
+            }
+            FunctionId::SelectRect => {
+                let (a, b) = (point(0), point(1));
+                let mut hit = vec![false; obs.units.len()];
+                for y in a.y.min(b.y)..=a.y.max(b.y) {
+                    for x in a.x.min(b.x)..=a.x.max(b.x) {
+                        if let Some(i) = obs.pixels.unit_at(x as usize, y as usize) {
+                            hit[i] = true;
+                        }
+                    }
+                }
+                for (i, u) in obs.units.iter().enumerate() {
+                    if u.side == Side::Player {
+                        self.select(u, hit[i]);
+                    }
+                }
+            }
+            FunctionId::AttackScreen | FunctionId::MoveScreen => {
+                let p = point(0);
+                let ground = self.camera.pixel_centre(p.x as usize, p.y as usize);
+                let order = match (action.function, obs.unit_at(p)) {
+                    (FunctionId::MoveScreen, _) => Order::Move(ground),
+                    (_, Some(target)) => Order::AttackUnit(target.entity),
+                    (_, None) => Order::AttackMove(ground),
+                };
+                for u in own().filter(|u| u.selected) {
+                    // A unit cannot attack itself: clicking on a selected unit sends the others.
+                    if order != Order::AttackUnit(u.entity) {
+                        self.sim
+                            .order(u.entity, order)
+                            .expect("units of the current observation exist");
+                    }
+                }
+            }
+        }
+    }
+
+    fn select(&mut self, unit: &UnitState, selected: bool) {
+        self.sim
+            .set_selected(unit.entity, selected)
+            .expect("units of the current observation exist");
+    }
+}

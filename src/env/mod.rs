@@ -1,0 +1,19 @@
+//! The PySC2-shaped environment over one simulation: feature-layer observations,
+//! function + screen-point actions, available-action masks, LTD2 reward, `TimeStep`s.
+//! Knows nothing of learning frameworks: tensors are plain `Vec<f32>`.
+
+mod action;
+mod environment;
+mod features;
+mod reward;
+mod screen;
+mod vec_env;
+
+pub use action::{Action, ActionError, FunctionId, Point};
+pub use environment::{Env, Observation, StepType, TimeStep};
+pub use features::{CompactState, channels};
+pub use reward::RewardScale;
+pub use screen::{
+    Camera, Layer, PLAYER_ENEMY, PLAYER_SELF, PixelMap, display_points, feature_layers,
+};
+pub use vec_env::{VecEnv, env_seed};

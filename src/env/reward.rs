@@ -1,0 +1,84 @@
+//! Reward: the change of a lanchester-style army value over a step (LTD2 by default).
+
+use crate::scenario::{RewardFormula, Scenario, UnitType};
+use crate::sim::{Outcome, Side, UnitState};
+
+/// LTD-family army values and their normalisation for one scenario.
+#[derive(Debug, Clone, Copy)]
+pub struct RewardScale {
+    formula: RewardFormula,
+    /// The value of one full-health unit of the scenario's most valuable type: killing it
+    /// is worth exactly 1.
+    unit_value: f32,
+    win_bonus: f32,
+}
+
+impl RewardScale {
+    pub fn of(scenario: &Scenario) -> Self {
+        let formula = scenario.reward.formula;
+        let full = |u: &UnitType| unit_value(formula, u, u.hp, u.shields);
+        let unit_value = full(&scenario.player.unit)
+            .max(full(&scenario.enemy.unit))
+            .max(f32::MIN_POSITIVE);
+        Self {
+            formula,
+            unit_value,
+            win_bonus: scenario.reward.win_bonus,
+        }
+    }
+
+    /// Own value minus enemy value, normalised (0 for the win/loss formula).
+    pub fn army_value(&self, units: &[UnitState]) -> f32 {
+        if self.formula == RewardFormula::WinLoss {
+            return 0.0;
+        }
+        let total: f32 = units
+            .iter()
+            .map(|u| {
+                let v = unit_value(
+                    self.formula,
+                    &u.unit_type,
+                    u.health.current,
+                    u.shields.current,
+                );
+                if u.side == Side::Player { v } else { -v }
+            })
+            .sum();
+        total / self.unit_value
+    }
+
+    /// What the last step of an episode adds on top of the value change.
+    pub fn terminal(&self, outcome: Outcome) -> f32 {
+        let result = match outcome {
+            Outcome::Win => 1.0,
+            Outcome::Draw => 0.0,
+            Outcome::Loss => -1.0,
+        };
+        let shaped = if self.formula == RewardFormula::WinLoss {
+            result
+        } else {
+            0.0
+        };
+        shaped
+            + if outcome == Outcome::Win {
+                self.win_bonus
+            } else {
+                0.0
+            }
+    }
+}
+
+/// `sqrt(hp) * dpf` (LTD2) or `hp * dpf` (LTD), dpf = damage per game loop.
+fn unit_value(formula: RewardFormula, unit: &UnitType, health: f32, shields: f32) -> f32 {
+    let dpf = unit.weapon.damage_per_loop();
+    let hp = match formula {
+        RewardFormula::Ltd2Health => health,
+        _ => health + shields,
+    }
+    .max(0.0);
+    match formula {
+        RewardFormula::Ltd => hp * dpf,
+        RewardFormula::Ltd2 | RewardFormula::Ltd2Health => hp.sqrt() * dpf,
+        RewardFormula::WinLoss => 0.0,
+    }
+}

@@ -1,0 +1,83 @@
+//! N independent environments stepped in parallel.
+
+use rayon::prelude::*;
+
+use super::action::{Action, ActionError};
+use super::environment::{Env, TimeStep};
+use crate::scenario::Scenario;
+
+/// The seed of environment `index` of a run seeded `seed` (SplitMix64 of both), so that
+/// env i plays the same episodes however many envs or threads there are.
+pub fn env_seed(seed: u64, index: u64) -> u64 {
+    let mut z = seed
+        ^ index
+            .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            .wrapping_add(0x632B_E59B_D9B4_E019);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Environments stepped together on a rayon pool of `threads` threads. Each env is
+/// independent, so results do not depend on the thread count.
+pub struct VecEnv {
+    envs: Vec<Env>,
+    pool: rayon::ThreadPool,
+}
+
+impl VecEnv {
+    pub fn new(scenario: &Scenario, count: usize, seed: u64, threads: usize) -> Self {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads.max(1))
+            .build()
+            .expect("a rayon thread pool");
+        let envs = pool.install(|| {
+            (0..count)
+                .into_par_iter()
+                .map(|i| Env::new(scenario.clone(), env_seed(seed, i as u64)))
+                .collect()
+        });
+        Self { envs, pool }
+    }
+
+    pub fn len(&self) -> usize {
+        self.envs.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.envs.is_empty()
+    }
+
+    pub fn envs(&self) -> &[Env] {
+        &self.envs
+    }
+
+    pub fn reset(&mut self) -> Vec<TimeStep> {
+        let envs = &mut self.envs;
+        self.pool
+            .install(|| envs.par_iter_mut().map(Env::reset).collect())
+    }
+
+    /// Steps env i with `actions[i]`.
+    pub fn step(&mut self, actions: &[Action]) -> Vec<Result<TimeStep, ActionError>> {
+        assert_eq!(actions.len(), self.envs.len(), "one action per environment");
+        let envs = &mut self.envs;
+        self.pool.install(|| {
+            envs.par_iter_mut()
+                .zip(actions)
+                .map(|(env, action)| env.step(action))
+                .collect()
+        })
+    }
+
+    /// Runs `work` on every env in parallel (e.g. whole episodes with a player each).
+    pub fn run<R: Send>(&mut self, work: impl Fn(usize, &mut Env) -> R + Sync) -> Vec<R> {
+        let envs = &mut self.envs;
+        self.pool.install(|| {
+            envs.par_iter_mut()
+                .enumerate()
+                .map(|(i, env)| work(i, env))
+                .collect()
+        })
+    }
+}

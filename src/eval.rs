@@ -1,0 +1,112 @@
+//! Evaluation: players on scenarios, N episodes each, as a score table.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use indicatif::ProgressBar;
+use serde::Serialize;
+
+use crate::env::{ActionError, Env, VecEnv, env_seed};
+use crate::players::Player;
+use crate::scenario::Scenario;
+use crate::sim::Outcome;
+
+/// Episodes of one evaluation are spread over this many environments, env i playing
+/// episodes i, i + LANES, ...: a fixed split, so results do not depend on threads.
+pub const LANES: usize = 16;
+
+/// Players get seeds of their own, apart from the environments'.
+const PLAYER_SALT: u64 = 0x5EED_0F_9A7E5;
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EvalRow {
+    pub scenario: String,
+    pub player: String,
+    pub episodes: u32,
+    pub wins: u32,
+    pub draws: u32,
+    pub losses: u32,
+    /// (wins + draws / 2) / episodes.
+    pub score: f64,
+}
+
+/// Plays `episodes` episodes of `scenario`, each lane with its own player from
+/// `make_player(seed)`, and counts the outcomes.
+pub fn evaluate(
+    scenario: &Scenario,
+    player_name: &str,
+    make_player: &(dyn Fn(u64) -> Box<dyn Player> + Sync),
+    episodes: u32,
+    seed: u64,
+    threads: usize,
+    progress: &ProgressBar,
+) -> Result<EvalRow, ActionError> {
+    let lanes = LANES.min(episodes as usize).max(1);
+    let mut envs = VecEnv::new(scenario, lanes, seed, threads);
+    let agent_steps = AtomicU64::new(0);
+    let counts = envs.run(|lane, env| {
+        let mut player = make_player(env_seed(seed ^ PLAYER_SALT, lane as u64));
+        let mine = (episodes as usize).saturating_sub(lane).div_ceil(lanes);
+        let mut counts = [0u32; 3];
+        for _ in 0..mine {
+            let outcome = play_episode(env, player.as_mut(), &agent_steps)?;
+            counts[outcome as usize] += 1;
+            progress.inc(1);
+        }
+        Ok::<_, ActionError>(counts)
+    });
+    let mut total = [0u32; 3];
+    for c in counts {
+        let c = c?;
+        (0..3).for_each(|k| total[k] += c[k]);
+    }
+    let [wins, draws, losses] = total;
+    Ok(EvalRow {
+        scenario: scenario.name.clone(),
+        player: player_name.to_string(),
+        episodes,
+        wins,
+        draws,
+        losses,
+        score: (wins as f64 + draws as f64 / 2.0) / episodes.max(1) as f64,
+    })
+}
+
+/// One whole episode; returns its outcome.
+pub fn play_episode(
+    env: &mut Env,
+    player: &mut dyn Player,
+    agent_steps: &AtomicU64,
+) -> Result<Outcome, ActionError> {
+    let mut step = env.reset();
+    loop {
+        let action = player.act(&step.observation);
+        step = env.step(&action)?;
+        agent_steps.fetch_add(1, Ordering::Relaxed);
+        if let Some(outcome) = step.outcome {
+            return Ok(outcome);
+        }
+    }
+}
+
+/// The score table as Markdown.
+pub fn markdown(rows: &[EvalRow]) -> String {
+    let mut out = String::from(
+        "| scenario | player | episodes | wins | draws | losses | score |\n|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        out += &format!(
+            "| {} | {} | {} | {} | {} | {} | {:.3} |\n",
+            r.scenario, r.player, r.episodes, r.wins, r.draws, r.losses, r.score
+        );
+    }
+    out
+}
+
+pub fn write_csv(rows: &[EvalRow], path: &std::path::Path) -> anyhow::Result<()> {
+    let mut writer = csv::Writer::from_path(path)?;
+    for r in rows {
+        writer.serialize(r)?;
+    }
+    writer.flush()?;
+    Ok(())
+}
