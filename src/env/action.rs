@@ -50,7 +50,7 @@ impl FunctionId {
 }
 
 /// A screen pixel, `x` the column and `y` the row (origin top-left), as PySC2.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub struct Point {
     pub x: u32,
     pub y: u32,
