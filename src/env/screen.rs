@@ -92,6 +92,8 @@ impl Camera {
 pub struct PixelMap {
     pub size: usize,
     owner: Vec<u16>,
+    /// The cells some unit covers (a cell may appear more than once).
+    covered: Vec<u32>,
 }
 
 pub const NO_UNIT: u16 = u16::MAX;
@@ -101,6 +103,7 @@ impl PixelMap {
         let size = camera.size;
         let mut owner = vec![NO_UNIT; size * size];
         let mut best = vec![f32::INFINITY; size * size];
+        let mut covered = Vec::new();
         let k = camera.size as f32 / camera.width;
         for (i, unit) in units.iter().enumerate() {
             let (cx, cy) = camera.world_to_pixel(unit.position);
@@ -116,11 +119,16 @@ impl PixelMap {
                     if covers && d2 < best[cell] {
                         best[cell] = d2;
                         owner[cell] = i as u16;
+                        covered.push(cell as u32);
                     }
                 }
             }
         }
-        Self { size, owner }
+        Self {
+            size,
+            owner,
+            covered,
+        }
     }
 
     /// The unit (index) shown at pixel (x, y).
@@ -129,8 +137,11 @@ impl PixelMap {
         (o != NO_UNIT).then_some(o as usize)
     }
 
-    pub(crate) fn owners(&self) -> &[u16] {
-        &self.owner
+    /// (cell, unit index) for every covered cell.
+    fn covered(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        self.covered
+            .iter()
+            .map(|&c| (c as usize, self.owner[c as usize] as usize))
     }
 }
 
@@ -138,11 +149,8 @@ impl PixelMap {
 pub fn feature_layers(map: &PixelMap, units: &[UnitState]) -> Vec<u16> {
     let cells = map.size * map.size;
     let mut layers = vec![0u16; Layer::ALL.len() * cells];
-    for (cell, &o) in map.owners().iter().enumerate() {
-        if o == NO_UNIT {
-            continue;
-        }
-        let u = &units[o as usize];
+    for (cell, owner) in map.covered() {
+        let u = &units[owner];
         let ratio = |v: f32, max: f32| {
             if max > 0.0 {
                 (v / max * 255.0).round().clamp(0.0, 255.0) as u16
