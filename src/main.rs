@@ -67,13 +67,13 @@ struct SimulateArgs {
 #[derive(Subcommand)]
 enum BenchCommand {
     /// Headless simulation speed with idle player units, against bare rapier physics.
-    Sim(BenchSimArgs),
+    Sim(BenchArgs),
     /// Environment speed: full observations, the RA player.
-    Env(BenchSimArgs),
+    Env(BenchArgs),
 }
 
 #[derive(Args)]
-struct BenchSimArgs {
+struct BenchArgs {
     #[arg(long, default_value = "8m")]
     scenario: String,
     /// Seconds per measurement (the baseline runs as long again).
@@ -85,6 +85,14 @@ struct BenchSimArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
+}
+
+impl BenchArgs {
+    fn check(&self) -> anyhow::Result<()> {
+        anyhow::ensure!(self.threads >= 1, "--threads must be at least 1");
+        anyhow::ensure!(self.seconds > 0.0, "--seconds must be positive");
+        Ok(())
+    }
 }
 
 fn main() -> ExitCode {
@@ -127,8 +135,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Simulate(args) => simulate(load(&args.scenario)?, args.episodes, args.seed),
         Command::Eval(args) => eval(&scenarios(&args.scenario)?, &args),
         Command::Bench(BenchCommand::Env(args)) => {
-            anyhow::ensure!(args.threads >= 1, "--threads must be at least 1");
-            anyhow::ensure!(args.seconds > 0.0, "--seconds must be positive");
+            args.check()?;
             let report =
                 skirmish::bench::bench_env(&load(&args.scenario)?, args.seconds, args.threads);
             if args.json {
@@ -146,8 +153,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Bench(BenchCommand::Sim(args)) => {
-            anyhow::ensure!(args.threads >= 1, "--threads must be at least 1");
-            anyhow::ensure!(args.seconds > 0.0, "--seconds must be positive");
+            args.check()?;
             let report =
                 skirmish::bench::bench_sim(&load(&args.scenario)?, args.seconds, args.threads);
             if args.json {

@@ -6,7 +6,6 @@ use serde::de::DeserializeOwned;
 
 /// A problem with an asset file, located as precisely as the file allows.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{file}:{line}:{column}: field `{field}`: {message}")]
 pub struct AssetError {
     pub file: String,
     /// 1-based; 0 when the problem is not tied to a place in the file (e.g. it cannot be read).
@@ -14,6 +13,20 @@ pub struct AssetError {
     pub column: usize,
     pub field: String,
     pub message: String,
+}
+
+impl std::fmt::Display for AssetError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.line == 0 {
+            write!(f, "{}: {}", self.file, self.message)
+        } else {
+            write!(
+                f,
+                "{}:{}:{}: field `{}`: {}",
+                self.file, self.line, self.column, self.field, self.message
+            )
+        }
+    }
 }
 
 /// The text of one asset file plus its name, for parsing and for locating errors.
