@@ -536,3 +536,50 @@ fn evaluation_is_deterministic_whatever_the_threads() {
     assert_eq!(one.wins + one.draws + one.losses, 40);
     assert!((one.score - (one.wins as f64 + one.draws as f64 / 2.0) / 40.0).abs() < 1e-12);
 }
+
+#[test]
+fn every_reward_formula_values_one_kill_at_one() {
+    use skirmish::scenario::RewardFormula::*;
+    for (formula, win_bonus) in [
+        (Ltd2, 0.0),
+        (Ltd, 0.0),
+        (Ltd2Health, 0.0),
+        (WinLoss, 0.0),
+        (Ltd2, 0.5),
+    ] {
+        let mut s = scenario("8s");
+        s.time_limit_s = 600.0;
+        s.reward.formula = formula;
+        s.reward.win_bonus = win_bonus;
+        let mut sim = Simulation::with_options(
+            s,
+            3,
+            SimulationOptions {
+                built_in_opponent: false,
+            },
+        );
+        sim.clear_units();
+        for y in [7.0, 9.0] {
+            sim.spawn_unit(&unit("Stalker"), Side::Player, Vec2::new(8.0, y));
+        }
+        let target = sim.spawn_unit(&unit("Stalker"), Side::Enemy, Vec2::new(13.0, 8.0));
+        // It cannot hurt back (no damage, no bonus), so no damage is taken.
+        let mut weapon = sim.world_mut().get_mut::<Weapon>(target).unwrap();
+        (weapon.damage, weapon.bonus) = (0.0, None);
+        let mut env = Env::from_simulation(sim);
+        let mut step = env.reset();
+        let mut rewards = Vec::new();
+        while !step.last() {
+            step = env.step(&Action::no_op()).unwrap();
+            rewards.push(step.reward);
+        }
+        let total: f32 = rewards.iter().sum();
+        assert!(
+            (total - (1.0 + win_bonus)).abs() < 1e-4,
+            "{formula:?}: total {total}"
+        );
+        if formula == WinLoss {
+            assert!(rewards[..rewards.len() - 1].iter().all(|r| *r == 0.0));
+        }
+    }
+}
