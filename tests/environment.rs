@@ -3,34 +3,20 @@
 
 use std::collections::BTreeSet;
 
+mod common;
+
 use bevy::math::Vec2;
+use common::{empty_field, scenario, unit};
 use skirmish::env::*;
 use skirmish::eval::evaluate;
 use skirmish::players::{Player, Scripted, weakest_nearest};
-use skirmish::scenario::{Scenario, UnitType, UnitTypes, resolve_scenario};
+use skirmish::scenario::Scenario;
 use skirmish::sim::*;
-
-fn scenario(name: &str) -> Scenario {
-    resolve_scenario(name, &UnitTypes::shipped()).unwrap()
-}
-
-fn unit(name: &str) -> UnitType {
-    UnitTypes::shipped().get(name).unwrap().clone()
-}
 
 /// An empty 8m field (22 x 16, camera 24 wide, 84 px), no built-in opponent; `place`
 /// puts units, then the environment observes them.
 fn sandbox(place: impl FnOnce(&mut Simulation)) -> Env {
-    let mut s = scenario("8m");
-    s.time_limit_s = 600.0;
-    let mut sim = Simulation::with_options(
-        s,
-        3,
-        SimulationOptions {
-            built_in_opponent: false,
-        },
-    );
-    sim.clear_units();
+    let mut sim = empty_field("8m", 3);
     place(&mut sim);
     let mut env = Env::from_simulation(sim);
     env.reset();

@@ -1,31 +1,16 @@
 //! Real battles with asserted outcomes: combat arithmetic, orders, the built-in opponent,
 //! physics effects, episodes and determinism.
 
+mod common;
+
 use bevy::math::Vec2;
-use skirmish::scenario::{Scenario, UnitType, UnitTypes, resolve_scenario};
+use common::{empty_field, scenario, unit};
+use skirmish::scenario::UnitType;
 use skirmish::sim::*;
-
-fn scenario(name: &str) -> Scenario {
-    resolve_scenario(name, &UnitTypes::shipped()).unwrap()
-}
-
-fn unit(name: &str) -> UnitType {
-    UnitTypes::shipped().get(name).unwrap().clone()
-}
 
 /// An empty 22 x 16 field, no built-in opponent, a long time limit.
 fn sandbox() -> Simulation {
-    let mut s = scenario("8m");
-    s.time_limit_s = 600.0;
-    let mut sim = Simulation::with_options(
-        s,
-        7,
-        SimulationOptions {
-            built_in_opponent: false,
-        },
-    );
-    sim.clear_units();
-    sim
+    empty_field("8m", 7)
 }
 
 /// A unit far from everything, so that neither side is empty.
