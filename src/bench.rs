@@ -17,7 +17,7 @@ use crate::scenario::Scenario;
 use crate::sim::spawn::{self, Layout};
 use crate::sim::{
     ActiveScenario, EpisodeStart, GameLoop, GameLoopPlugin, GameLoopSet, PhysicsPlugin, SimRng,
-    Simulation, run_game_loop, start_headless,
+    Simulation, despawn_all, run_game_loop, start_headless,
 };
 
 #[derive(Debug, Clone, Serialize)]
@@ -133,13 +133,7 @@ impl BarePhysics {
     fn respawn(&mut self) {
         let world = self.app.world_mut();
         world.run_schedule(EpisodeStart); // map edges
-        let old: Vec<Entity> = world
-            .query_filtered::<Entity, With<BareBody>>()
-            .iter(world)
-            .collect();
-        for e in old {
-            world.despawn(e);
-        }
+        despawn_all::<With<BareBody>>(world);
         let Layout { player, enemy, .. } =
             spawn::layout(&self.scenario, &mut world.resource_mut::<SimRng>().0);
         let centre = |points: &[Vec2]| points.iter().copied().sum::<Vec2>() / points.len() as f32;

@@ -78,6 +78,14 @@ pub fn run_game_loop(world: &mut World) {
     world.clear_trackers();
 }
 
+/// Despawns every entity matching the filter `F` (e.g. `With<Side>`: every unit).
+pub fn despawn_all<F: bevy::ecs::query::QueryFilter>(world: &mut World) {
+    let doomed: Vec<Entity> = world.query_filtered::<Entity, F>().iter(world).collect();
+    for entity in doomed {
+        world.despawn(entity);
+    }
+}
+
 /// Every plugin of the headless simulation except the opponent, which is pluggable.
 pub struct SimulationPlugins;
 

@@ -12,7 +12,8 @@ use bevy_rapier2d::plugin::context::RapierRigidBodySet;
 
 use super::episode::{ActiveScenario, EpisodeState, EpisodeStatus, SimRng, unit_bundle};
 use super::{
-    BuiltInOpponentPlugin, EpisodeStart, SimulationPlugins, run_game_loop, start_headless,
+    BuiltInOpponentPlugin, EpisodeStart, SimulationPlugins, despawn_all, run_game_loop,
+    start_headless,
 };
 use crate::scenario::{Scenario, UnitType};
 
@@ -169,14 +170,7 @@ impl Simulation {
 
     /// Removes every unit (for hand-built situations; the episode keeps running).
     pub fn clear_units(&mut self) {
-        let world = &mut self.world;
-        let units: Vec<Entity> = world
-            .query_filtered::<Entity, With<Side>>()
-            .iter(world)
-            .collect();
-        for unit in units {
-            world.despawn(unit);
-        }
+        despawn_all::<With<Side>>(&mut self.world);
     }
 
     /// Places one idle unit (for hand-built situations: tests, tutorials, the viewer).
