@@ -224,3 +224,64 @@ pub fn bench_env(scenario: &Scenario, seconds: f64, threads: usize) -> EnvBenchR
         screen: scenario.screen_size,
     }
 }
+
+#[derive(Debug, Clone, Serialize)]
+pub struct TrainBenchReport {
+    pub preset: String,
+    pub scenario: String,
+    pub device: String,
+    pub env_steps_per_s: f64,
+    pub updates_per_s: f64,
+    pub batch_size: usize,
+    pub envs: usize,
+    pub bytes_per_transition: usize,
+}
+
+/// Full training (acting, storing, learning every `train_every` steps) for `seconds`,
+/// after a warm-up that fills the replay memory past a few batches. Nothing is written.
+pub fn bench_train(
+    scenario: &Scenario,
+    preset: &str,
+    mut config: crate::agent::TrainConfig,
+    device: burn::tensor::Device,
+    device_line: &str,
+    seconds: f64,
+    threads: usize,
+) -> anyhow::Result<TrainBenchReport> {
+    let warm_up = (config.learning.batch_size * 4) as u64;
+    config.learning.learning_starts = warm_up;
+    // Act greedily as late training does (the network runs for ~95% of the envs).
+    config.exploration.epsilon_start = config.exploration.epsilon_end;
+    let steps = 1 << 40;
+    let mut trainer = crate::agent::Trainer::new(crate::agent::TrainOptions {
+        scenario_names: vec![scenario.name.clone()],
+        scenarios: vec![scenario.clone()],
+        steps,
+        seed: 0,
+        preset: preset.to_string(),
+        config: config.clone(),
+        init_from: None,
+        out: None,
+        threads,
+        device: device.autodiff(),
+    })?;
+    while trainer.env_steps() < warm_up + config.envs as u64 {
+        trainer.step()?;
+    }
+    let (steps0, updates0) = (trainer.env_steps(), trainer.updates());
+    let start = Instant::now();
+    while start.elapsed().as_secs_f64() < seconds {
+        trainer.step()?;
+    }
+    let elapsed = start.elapsed().as_secs_f64();
+    Ok(TrainBenchReport {
+        preset: preset.to_string(),
+        scenario: scenario.name.clone(),
+        device: device_line.to_string(),
+        env_steps_per_s: (trainer.env_steps() - steps0) as f64 / elapsed,
+        updates_per_s: (trainer.updates() - updates0) as f64 / elapsed,
+        batch_size: config.learning.batch_size,
+        envs: config.envs,
+        bytes_per_transition: trainer.memory().bytes() / trainer.memory().len().max(1),
+    })
+}

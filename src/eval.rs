@@ -3,7 +3,7 @@
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use indicatif::ProgressBar;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::env::{ActionError, Env, VecEnv, env_seed};
 use crate::players::Player;
@@ -17,7 +17,7 @@ pub const LANES: usize = 16;
 /// Players get seeds of their own, apart from the environments'.
 const PLAYER_SALT: u64 = 0x5EED_0F_9A7E5;
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EvalRow {
     pub scenario: String,
     pub player: String,

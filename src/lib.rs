@@ -1,6 +1,7 @@
 //! skirmish: StarCraft II-style combat micro for deep reinforcement learning, without
 //! StarCraft II.
 //!
+//! - [`agent`]: the component-action DQN in burn (network, replay, learning, training).
 //! - [`scenario`]: unit types and scenarios as asset files.
 //! - [`sim`]: the deterministic headless combat simulator (Bevy ECS + rapier2d).
 //! - [`env`]: the PySC2-shaped environment (feature layers, actions, reward, `VecEnv`).
@@ -8,6 +9,7 @@
 //! - [`eval`]: score tables of players on scenarios.
 //! - [`bench`]: simulation and environment benchmarks.
 
+pub mod agent;
 pub mod bench;
 pub mod env;
 pub mod eval;

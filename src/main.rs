@@ -4,6 +4,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 
+use skirmish::agent::{DeviceChoice, Model, TrainConfig, TrainOptions, Trainer, device};
 use skirmish::players::Scripted;
 use skirmish::scenario::{SHIPPED_SCENARIOS, Scenario, UnitTypes, resolve_scenario};
 use skirmish::sim::{EpisodeStatus, Outcome, Simulation};
@@ -23,7 +24,9 @@ struct Cli {
 enum Command {
     /// Play episodes with the player's units idle against the built-in opponent.
     Simulate(SimulateArgs),
-    /// Score table of scripted players on scenarios.
+    /// Train the component-action DQN (default with no command: the cpu preset on 8m).
+    Train(TrainArgs),
+    /// Score table of scripted players and trained models on scenarios.
     Eval(EvalArgs),
     /// Benchmarks.
     #[command(subcommand)]
@@ -31,10 +34,59 @@ enum Command {
 }
 
 #[derive(Args)]
+struct TrainArgs {
+    /// Scenario file(s) or shipped name(s); with several, one is drawn per episode.
+    #[arg(long, value_delimiter = ',', default_value = "8m")]
+    scenario: Vec<String>,
+    /// Env steps (agent steps summed over all environments).
+    #[arg(long, default_value_t = DEFAULT_STEPS)]
+    steps: u64,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Network and hyperparameter preset: reference (GPU), cpu, tiny.
+    #[arg(long, default_value = "cpu")]
+    preset: String,
+    /// TOML file of values laid over the preset (any key of a run's config.toml `train`).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Run directory (default: runs/<scenarios>-<preset>-seed<seed>, numbered if taken).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Start from this run's weights, with a fresh replay memory and epsilon schedule.
+    #[arg(long)]
+    init_from: Option<PathBuf>,
+    /// Environments stepped together (default: the preset's).
+    #[arg(long)]
+    envs: Option<usize>,
+    #[arg(long, value_enum, default_value = "auto")]
+    device: DeviceChoice,
+    /// Worker threads for the environments (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+/// What `cargo run --release` trains: about 10 minutes on a 2-core laptop CPU.
+const DEFAULT_STEPS: u64 = 60_000;
+
+#[derive(Args)]
 struct EvalArgs {
     /// Scripted player(s): na, r, ra, awn (repeat or separate with commas).
-    #[arg(long, value_enum, value_delimiter = ',', required = true)]
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        required_unless_present = "model"
+    )]
     player: Vec<Scripted>,
+    /// Trained model(s): run directories written by `train`.
+    #[arg(long, value_delimiter = ',')]
+    model: Vec<PathBuf>,
+    /// Exploration for models (0: greedy).
+    #[arg(long, default_value_t = 0.0)]
+    epsilon: f64,
+    /// Device for models.
+    #[arg(long, value_enum, default_value = "cpu")]
+    device: DeviceChoice,
     /// Scenario file(s) or shipped name(s); `all`: the 16 fixed-size shipped scenarios.
     #[arg(long, value_delimiter = ',', required = true)]
     scenario: Vec<String>,
@@ -70,6 +122,27 @@ enum BenchCommand {
     Sim(BenchArgs),
     /// Environment speed: full observations, the RA player.
     Env(BenchArgs),
+    /// Training speed: acting and learning together, for a preset.
+    Train(BenchTrainArgs),
+}
+
+#[derive(Args)]
+struct BenchTrainArgs {
+    #[arg(long, default_value = "cpu")]
+    preset: String,
+    /// TOML file of values laid over the preset.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    #[arg(long, default_value = "8m")]
+    scenario: String,
+    #[arg(long, default_value_t = 20.0)]
+    seconds: f64,
+    #[arg(long, value_enum, default_value = "auto")]
+    device: DeviceChoice,
+    #[arg(long)]
+    threads: Option<usize>,
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -127,12 +200,47 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Ok(out)
     };
-    match cli.command.unwrap_or(Command::Simulate(SimulateArgs {
-        scenario: "8m".into(),
-        episodes: 100,
-        seed: 0,
-    })) {
+    // No command: `train` with all its defaults.
+    let command = cli.command.unwrap_or_else(|| {
+        Cli::parse_from(["skirmish", "train"])
+            .command
+            .expect("the train command")
+    });
+    match command {
         Command::Simulate(args) => simulate(load(&args.scenario)?, args.episodes, args.seed),
+        Command::Train(args) => train(scenarios(&args.scenario)?, &args),
+        Command::Bench(BenchCommand::Train(args)) => {
+            let scenario = load(&args.scenario)?;
+            let mut config = TrainConfig::preset(&args.preset)?;
+            if let Some(path) = &args.config {
+                config = TrainConfig::from_file(&config, path)?;
+            }
+            let (device, line) = device::select(args.device)?;
+            eprintln!("{line}");
+            let report = skirmish::bench::bench_train(
+                &scenario,
+                &args.preset,
+                config,
+                device,
+                &line,
+                args.seconds,
+                threads(args.threads)?,
+            )?;
+            if args.json {
+                println!("{}", serde_json::to_string(&report)?);
+            } else {
+                println!(
+                    "{} on {}: {:.0} env steps/s, {:.1} learner updates/s (batch {}), replay {} bytes/transition",
+                    report.preset,
+                    report.scenario,
+                    report.env_steps_per_s,
+                    report.updates_per_s,
+                    report.batch_size,
+                    report.bytes_per_transition
+                );
+            }
+            Ok(())
+        }
         Command::Eval(args) => eval(&scenarios(&args.scenario)?, &args),
         Command::Bench(BenchCommand::Env(args)) => {
             args.check()?;
@@ -179,13 +287,115 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
+fn threads(requested: Option<usize>) -> anyhow::Result<usize> {
+    let threads =
+        requested.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    anyhow::ensure!(threads >= 1, "--threads must be at least 1");
+    Ok(threads)
+}
+
+fn train(scenarios: Vec<Scenario>, args: &TrainArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(args.steps >= 1, "--steps must be at least 1");
+    let mut config = TrainConfig::preset(&args.preset)?;
+    if let Some(path) = &args.config {
+        config = TrainConfig::from_file(&config, path)?;
+    }
+    if let Some(envs) = args.envs {
+        config.envs = envs;
+    }
+    let out = match &args.out {
+        Some(out) => {
+            anyhow::ensure!(
+                !out.join(skirmish::agent::run::CONFIG_FILE).exists(),
+                "{} already holds a run; choose another --out",
+                out.display()
+            );
+            out.clone()
+        }
+        None => {
+            let base = format!(
+                "runs/{}-{}-seed{}",
+                args.scenario.join("+"),
+                args.preset,
+                args.seed
+            );
+            (1..)
+                .map(|n| {
+                    PathBuf::from(if n == 1 {
+                        base.clone()
+                    } else {
+                        format!("{base}-{n}")
+                    })
+                })
+                .find(|p| !p.exists())
+                .expect("a free name")
+        }
+    };
+    let (device, line) = device::select(args.device)?;
+    eprintln!("{line}");
+    eprintln!(
+        "training {} on {} for {} env steps (preset {}, seed {}) -> {}",
+        "component-action DQN",
+        args.scenario.join(", "),
+        args.steps,
+        args.preset,
+        args.seed,
+        out.display()
+    );
+    let start = std::time::Instant::now();
+    let trainer = Trainer::new(TrainOptions {
+        scenario_names: args.scenario.clone(),
+        scenarios,
+        steps: args.steps,
+        seed: args.seed,
+        preset: args.preset.clone(),
+        config,
+        init_from: args.init_from.clone(),
+        out: Some(out.clone()),
+        threads: threads(args.threads)?,
+        device: device.autodiff(),
+    })?;
+    let progress = indicatif::ProgressBar::new(args.steps).with_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} env steps  {per_sec}  eta {eta}  {msg}",
+        )
+        .expect("a valid template"),
+    );
+    let (trainer, rows) = trainer.run(&progress)?;
+    eprintln!(
+        "{} env steps, {} episodes, {} learner updates in {:.0} s; replay memory {} bytes/transition",
+        trainer.env_steps(),
+        trainer.episodes(),
+        trainer.updates(),
+        start.elapsed().as_secs_f64(),
+        trainer.memory().bytes() / trainer.memory().len().max(1)
+    );
+    print!("{}", skirmish::eval::markdown(&rows));
+    println!(
+        "run directory: {} (config.toml, metrics.csv, model.bpk, eval.json)
+         evaluate again with: skirmish eval --model {} --scenario {}",
+        out.display(),
+        out.display(),
+        args.scenario.join(",")
+    );
+    Ok(())
+}
+
 fn eval(scenarios: &[Scenario], args: &EvalArgs) -> anyhow::Result<()> {
     anyhow::ensure!(args.episodes >= 1, "--episodes must be at least 1");
-    let threads = args
-        .threads
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    anyhow::ensure!(threads >= 1, "--threads must be at least 1");
-    let total = scenarios.len() as u64 * args.player.len() as u64 * args.episodes as u64;
+    let threads = threads(args.threads)?;
+    let models = if args.model.is_empty() {
+        Vec::new()
+    } else {
+        let (device, line) = device::select(args.device)?;
+        eprintln!("{line}");
+        args.model
+            .iter()
+            .map(|dir| Model::load(dir, &device))
+            .collect::<anyhow::Result<Vec<_>>>()?
+    };
+    let total =
+        scenarios.len() as u64 * (args.player.len() + models.len()) as u64 * args.episodes as u64;
     let progress = indicatif::ProgressBar::new(total).with_style(
         indicatif::ProgressStyle::with_template(
             "{bar:40} {pos}/{len} episodes  {per_sec}  eta {eta}  {msg}",
@@ -206,6 +416,22 @@ fn eval(scenarios: &[Scenario], args: &EvalArgs) -> anyhow::Result<()> {
                 threads,
                 &progress,
             )?;
+            rows.push(row);
+        }
+        for (model, dir) in models.iter().zip(&args.model) {
+            let name = dir.display().to_string();
+            progress.set_message(format!("{} {name}", scenario.name));
+            let adapted = model.adapt(scenario)?;
+            let row = skirmish::agent::evaluate_policy(
+                &model.policy(&adapted),
+                &adapted,
+                &name,
+                args.episodes,
+                args.seed,
+                args.epsilon,
+                threads,
+            )?;
+            progress.inc(args.episodes as u64);
             rows.push(row);
         }
     }

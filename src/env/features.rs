@@ -82,28 +82,111 @@ impl CompactState {
     /// Writes the network input into `out` (a batch slot), which must be zeroed.
     pub fn write_tensor(&self, config: &FeatureConfig, out: &mut [f32]) {
         let cells = self.size * self.size;
-        assert_eq!(out.len(), channels(config) * cells, "tensor slot size");
-        let hp_base = 3;
-        let shield_base = hp_base + categories(&config.hp_thresholds);
-        let buff_base = shield_base + shield_channels(config);
-        let has_shields = !config.shield_thresholds.is_empty();
+        let layout = ChannelLayout::new(config, cells, out.len());
         for cell in 0..cells {
-            let who = self.codes[cell];
-            if who == 0 {
-                continue;
+            if self.codes[cell] != 0 {
+                layout.write(|k| self.codes[k * cells + cell], cell, out);
             }
-            let mut set = |channel: usize| out[channel * cells + cell] = 1.0;
-            set(who as usize - 1);
-            if self.codes[cells + cell] == 1 {
-                set(2);
+        }
+    }
+}
+
+/// Where each code lands among the network's input channels.
+struct ChannelLayout {
+    cells: usize,
+    shield_base: usize,
+    buff_base: usize,
+    has_shields: bool,
+    buffs: bool,
+}
+
+impl ChannelLayout {
+    const HP_BASE: usize = 3;
+
+    fn new(config: &FeatureConfig, cells: usize, out_len: usize) -> Self {
+        assert_eq!(out_len, channels(config) * cells, "tensor slot size");
+        let shield_base = Self::HP_BASE + categories(&config.hp_thresholds);
+        Self {
+            cells,
+            shield_base,
+            buff_base: shield_base + shield_channels(config),
+            has_shields: !config.shield_thresholds.is_empty(),
+            buffs: config.buffs,
+        }
+    }
+
+    /// Sets the channels of one occupied cell; `code(k)` is its k-th code.
+    fn write(&self, code: impl Fn(usize) -> u8, cell: usize, out: &mut [f32]) {
+        let mut set = |channel: usize| out[channel * self.cells + cell] = 1.0;
+        set(code(0) as usize - 1);
+        if code(1) == 1 {
+            set(2);
+        }
+        set(Self::HP_BASE + code(2) as usize - 1);
+        if self.has_shields {
+            set(self.shield_base + code(3) as usize - 1);
+        }
+        if self.buffs && code(4) == 1 {
+            set(self.buff_base);
+        }
+    }
+}
+
+/// The compact state with only the occupied pixels kept: replay memory's form. A battle
+/// covers a few percent of the screen, so this is ~100x smaller than `CompactState`.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct SparseState {
+    pub size: usize,
+    /// Occupied cells (`y * S + x`), ascending.
+    pub cells: Box<[u32]>,
+    /// `CODES` codes per occupied cell, in `cells` order.
+    pub codes: Box<[u8]>,
+}
+
+impl SparseState {
+    pub fn from_compact(state: &CompactState) -> Self {
+        let cells_total = state.size * state.size;
+        let occupied: Vec<u32> = (0..cells_total)
+            .filter(|&c| state.codes[c] != 0)
+            .map(|c| c as u32)
+            .collect();
+        let codes = occupied
+            .iter()
+            .flat_map(|&c| (0..CODES).map(move |k| state.codes[k * cells_total + c as usize]))
+            .collect();
+        Self {
+            size: state.size,
+            cells: occupied.into(),
+            codes,
+        }
+    }
+
+    pub fn to_compact(&self) -> CompactState {
+        let cells_total = self.size * self.size;
+        let mut codes = vec![0u8; CODES * cells_total];
+        for (i, &cell) in self.cells.iter().enumerate() {
+            for k in 0..CODES {
+                codes[k * cells_total + cell as usize] = self.codes[i * CODES + k];
             }
-            set(hp_base + self.codes[2 * cells + cell] as usize - 1);
-            if has_shields {
-                set(shield_base + self.codes[3 * cells + cell] as usize - 1);
-            }
-            if config.buffs && self.codes[4 * cells + cell] == 1 {
-                set(buff_base);
-            }
+        }
+        CompactState {
+            size: self.size,
+            codes,
+        }
+    }
+
+    /// Heap bytes held (what a replay memory pays per stored state).
+    pub fn bytes(&self) -> usize {
+        self.cells.len() * 4 + self.codes.len() + std::mem::size_of::<Self>()
+    }
+
+    /// Writes the network input into `out` (zeroed, `channels(config) * S * S` floats),
+    /// touching only the occupied pixels.
+    pub fn write_tensor(&self, config: &FeatureConfig, out: &mut [f32]) {
+        let layout = ChannelLayout::new(config, self.size * self.size, out.len());
+        for (i, &cell) in self.cells.iter().enumerate() {
+            let code = &self.codes[i * CODES..(i + 1) * CODES];
+            layout.write(|k| code[k], cell as usize, out);
         }
     }
 }

@@ -11,7 +11,7 @@ mod vec_env;
 
 pub use action::{Action, ActionError, FunctionId, Point};
 pub use environment::{Env, Observation, StepType, TimeStep};
-pub use features::{CompactState, channels};
+pub use features::{CompactState, SparseState, channels};
 pub use reward::RewardScale;
 pub use screen::{
     Camera, Layer, PLAYER_ENEMY, PLAYER_SELF, PixelMap, display_points, feature_layers,

@@ -18,6 +18,13 @@ pub fn env_seed(seed: u64, index: u64) -> u64 {
     z ^ (z >> 31)
 }
 
+fn thread_pool(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.max(1))
+        .build()
+        .expect("a rayon thread pool")
+}
+
 /// Environments stepped together on a rayon pool of `threads` threads. Each env is
 /// independent, so results do not depend on the thread count.
 pub struct VecEnv {
@@ -27,10 +34,7 @@ pub struct VecEnv {
 
 impl VecEnv {
     pub fn new(scenario: &Scenario, count: usize, seed: u64, threads: usize) -> Self {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads.max(1))
-            .build()
-            .expect("a rayon thread pool");
+        let pool = thread_pool(threads);
         let envs = pool.install(|| {
             (0..count)
                 .into_par_iter()
@@ -38,6 +42,14 @@ impl VecEnv {
                 .collect()
         });
         Self { envs, pool }
+    }
+
+    /// Environments built elsewhere (e.g. of different scenarios).
+    pub fn from_envs(envs: Vec<Env>, threads: usize) -> Self {
+        Self {
+            envs,
+            pool: thread_pool(threads),
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -50,6 +62,10 @@ impl VecEnv {
 
     pub fn envs(&self) -> &[Env] {
         &self.envs
+    }
+
+    pub fn envs_mut(&mut self) -> &mut [Env] {
+        &mut self.envs
     }
 
     pub fn reset(&mut self) -> Vec<TimeStep> {

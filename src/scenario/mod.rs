@@ -1,7 +1,7 @@
 //! Asset files: unit types and scenarios, loaded and validated with precise errors.
 
 mod scenario;
-mod source;
+pub(crate) mod source;
 mod unit_types;
 
 pub use scenario::{

@@ -82,7 +82,7 @@ pub struct RewardConfig {
     pub win_bonus: f32,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FeatureConfig {
     /// Category boundaries for hit points: below the first is category 0, and so on.
     pub hp_thresholds: Vec<f32>,

@@ -1,0 +1,84 @@
+//! Actions as the network's components see them (SPEC §6): a function index and one
+//! pixel index per screen argument.
+
+use crate::env::{Action, FunctionId, Point};
+
+/// The action components, in network output order.
+pub const COMPONENTS: usize = 3;
+pub const FUNCTION: usize = 0;
+pub const SCREEN: usize = 1;
+pub const SCREEN2: usize = 2;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct ComponentAction {
+    /// Index into `FunctionId::ALL`.
+    pub function: u8,
+    /// `y * S + x` for screen and screen2; ignored by functions that do not use them.
+    pub screen: u32,
+    pub screen2: u32,
+}
+
+impl ComponentAction {
+    pub fn function_id(&self) -> FunctionId {
+        FunctionId::ALL[self.function as usize]
+    }
+
+    pub fn pixel(&self, component: usize) -> u32 {
+        match component {
+            SCREEN => self.screen,
+            SCREEN2 => self.screen2,
+            _ => self.function as u32,
+        }
+    }
+
+    /// The environment action on an S x S screen.
+    pub fn to_action(&self, size: usize) -> Action {
+        let point = |pixel: u32| Point::new(pixel % size as u32, pixel / size as u32);
+        let (p, p2) = (point(self.screen), point(self.screen2));
+        match self.function_id() {
+            FunctionId::NoOp => Action::no_op(),
+            FunctionId::SelectArmy => Action::select_army(),
+            FunctionId::SelectRect => Action::select_rect(p, p2),
+            FunctionId::AttackScreen => Action::attack_screen(p),
+            FunctionId::MoveScreen => Action::move_screen(p),
+        }
+    }
+}
+
+/// Which components a function uses (the function component always).
+pub fn used_components(function: u8) -> [bool; COMPONENTS] {
+    let points = FunctionId::ALL[function as usize].points();
+    [true, points >= 1, points >= 2]
+}
+
+/// The available functions as a bit set over `FunctionId::ALL` indices.
+pub fn available_bits(available: &[FunctionId]) -> u8 {
+    FunctionId::ALL
+        .iter()
+        .enumerate()
+        .filter(|(_, f)| available.contains(f))
+        .fold(0, |bits, (i, _)| bits | 1 << i)
+}
+
+/// Index of the largest value among `values[i]` with bit i set in `allowed`; ties go to
+/// the first index.
+pub fn masked_argmax(values: &[f32], allowed: u8) -> usize {
+    let mut best: Option<usize> = None;
+    for (i, &v) in values.iter().enumerate() {
+        if allowed & (1 << i) != 0 && best.is_none_or(|b| v > values[b]) {
+            best = Some(i);
+        }
+    }
+    best.expect("at least one available function")
+}
+
+/// Index of the largest value; ties go to the first index.
+pub fn argmax(values: &[f32]) -> usize {
+    let mut best = 0;
+    for (i, &v) in values.iter().enumerate() {
+        if v > values[best] {
+            best = i;
+        }
+    }
+    best
+}

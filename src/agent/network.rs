@@ -1,0 +1,187 @@
+//! The component-action dueling Q network (SPEC §6, network): a shared convolutional
+//! trunk, a value branch, and one advantage branch per action component.
+
+use burn::module::Module;
+use burn::nn::conv::{Conv2d, Conv2dConfig};
+use burn::nn::pool::{MaxPool2d, MaxPool2dConfig};
+use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig, PaddingConfig2d};
+use burn::tensor::activation::relu;
+use burn::tensor::{Device, Tensor};
+
+use super::action::COMPONENTS;
+use super::config::NetworkConfig;
+use crate::env::FunctionId;
+
+/// Convolution, ReLU, batch norm (the order the reference network uses).
+#[derive(Module, Debug)]
+pub struct ConvUnit {
+    conv: Conv2d,
+    norm: BatchNorm,
+}
+
+impl ConvUnit {
+    fn new(inputs: usize, filters: usize, kernel: usize, device: &Device) -> Self {
+        Self {
+            conv: Conv2dConfig::new([inputs, filters], [kernel, kernel])
+                .with_padding(PaddingConfig2d::Same)
+                .init(device),
+            norm: BatchNormConfig::new(filters).init(device),
+        }
+    }
+
+    fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        self.norm.forward(relu(self.conv.forward(x)))
+    }
+}
+
+/// Parallel convolutions of different kernel sizes over the same input, concatenated.
+#[derive(Module, Debug)]
+pub struct ParallelBlock {
+    units: Vec<ConvUnit>,
+}
+
+impl ParallelBlock {
+    fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        Tensor::cat(self.units.iter().map(|u| u.forward(x.clone())).collect(), 1)
+    }
+}
+
+/// Max-pool, flatten, dense layers with ReLU, then a linear output layer.
+#[derive(Module, Debug)]
+pub struct DenseBranch {
+    pool: MaxPool2d,
+    hidden: Vec<Linear>,
+    output: Linear,
+}
+
+impl DenseBranch {
+    fn new(inputs: usize, config: &NetworkConfig, outputs: usize, device: &Device) -> Self {
+        let mut width = inputs;
+        let hidden = config
+            .dense
+            .iter()
+            .map(|&units| {
+                let layer = LinearConfig::new(width, units).init(device);
+                width = units;
+                layer
+            })
+            .collect();
+        Self {
+            pool: MaxPool2dConfig::new([config.pool, config.pool]).init(),
+            hidden,
+            output: LinearConfig::new(width, outputs).init(device),
+        }
+    }
+
+    fn forward(&self, x: Tensor<4>) -> Tensor<2> {
+        let mut h: Tensor<2> = self.pool.forward(x).flatten(1, 3);
+        for layer in &self.hidden {
+            h = relu(layer.forward(h));
+        }
+        self.output.forward(h)
+    }
+}
+
+/// A 3x3 convolution unit, then a 1x1 convolution to one advantage per pixel.
+#[derive(Module, Debug)]
+pub struct ScreenBranch {
+    unit: ConvUnit,
+    output: Conv2d,
+}
+
+impl ScreenBranch {
+    fn new(inputs: usize, filters: usize, device: &Device) -> Self {
+        Self {
+            unit: ConvUnit::new(inputs, filters, 3, device),
+            output: Conv2dConfig::new([filters, 1], [1, 1]).init(device),
+        }
+    }
+
+    fn forward(&self, x: Tensor<4>) -> Tensor<2> {
+        self.output.forward(self.unit.forward(x)).flatten(1, 3)
+    }
+}
+
+/// Q values per component: `[batch, functions]`, `[batch, S*S]`, `[batch, S*S]`.
+#[derive(Debug, Clone)]
+pub struct QValues {
+    pub components: [Tensor<2>; COMPONENTS],
+}
+
+#[derive(Module, Debug)]
+pub struct QNetwork {
+    trunk: Vec<ParallelBlock>,
+    value: DenseBranch,
+    function: DenseBranch,
+    screen: ScreenBranch,
+    screen2: ScreenBranch,
+}
+
+/// Passes `x` forward unchanged and scales its gradient by `scale` on the way back.
+pub fn scale_gradient<const D: usize>(x: Tensor<D>, scale: f32) -> Tensor<D> {
+    x.clone() * scale + x.detach() * (1.0 - scale)
+}
+
+/// burn's random initialisers draw from a generator that may be global to the backend;
+/// seeding and drawing under one lock keeps an initialisation from interleaving with
+/// another (e.g. two trainers in one process), so a seed gives the same weights.
+static INITIALISATION: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+impl QNetwork {
+    /// A freshly initialised network; the same seed gives the same weights.
+    pub fn new(config: &NetworkConfig, channels: usize, device: &Device, seed: u64) -> Self {
+        let _exclusive = INITIALISATION.lock().unwrap_or_else(|e| e.into_inner());
+        device.seed(seed);
+        Self::build(config, channels, device)
+    }
+
+    fn build(config: &NetworkConfig, channels: usize, device: &Device) -> Self {
+        let mut width = channels;
+        let trunk = config
+            .trunk
+            .iter()
+            .map(|block| {
+                let units = block
+                    .kernels
+                    .iter()
+                    .map(|&k| ConvUnit::new(width, block.filters, k, device))
+                    .collect();
+                width = block.filters * block.kernels.len();
+                ParallelBlock { units }
+            })
+            .collect();
+        let pooled = (config.screen_size as usize / config.pool).pow(2) * width;
+        Self {
+            trunk,
+            value: DenseBranch::new(pooled, config, 1, device),
+            function: DenseBranch::new(pooled, config, FunctionId::ALL.len(), device),
+            screen: ScreenBranch::new(width, config.screen_filters, device),
+            screen2: ScreenBranch::new(width, config.screen_filters, device),
+        }
+    }
+
+    /// `x`: `[batch, channels, S, S]`.
+    pub fn forward(&self, x: Tensor<4>) -> QValues {
+        let mut h = x;
+        for block in &self.trunk {
+            h = block.forward(h);
+        }
+        // Gradient scaling where the branches split, so that the trunk's gradient does
+        // not grow with the number of heads (1/sqrt 2 value vs. action, 1/N per component).
+        let value_input = scale_gradient(h.clone(), std::f32::consts::FRAC_1_SQRT_2);
+        let action_input = scale_gradient(h, std::f32::consts::FRAC_1_SQRT_2);
+        let per_component = |x: &Tensor<4>| scale_gradient(x.clone(), 1.0 / COMPONENTS as f32);
+        let value = self.value.forward(value_input);
+        let advantages = [
+            self.function.forward(per_component(&action_input)),
+            self.screen.forward(per_component(&action_input)),
+            self.screen2.forward(per_component(&action_input)),
+        ];
+        QValues {
+            components: advantages.map(|a| {
+                let mean = a.clone().mean_dim(1);
+                value.clone() + a - mean
+            }),
+        }
+    }
+}

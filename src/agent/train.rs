@@ -1,0 +1,517 @@
+//! The training loop (SPEC §7, train): acting in a `VecEnv`, storing transitions,
+//! learning batches, target copies, metrics, checkpoints and a final evaluation.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use anyhow::Context;
+use burn::tensor::Device;
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+use serde::Serialize;
+
+use super::action::available_bits;
+use super::config::TrainConfig;
+use super::learner::Learner;
+use super::network::QNetwork;
+use super::policy::{Decision, DqnPlayer, InputSpec, Policy};
+use super::replay::{ReplayMemory, Transition};
+use super::run::{
+    self, CONFIG_FILE, CheckpointInfo, EVAL_FILE, METRICS_FILE, RunConfig, save_checkpoint,
+};
+use crate::env::{Env, FunctionId, Observation, SparseState, TimeStep, VecEnv, env_seed};
+use crate::eval::{self, EvalRow};
+use crate::scenario::Scenario;
+use crate::sim::Outcome;
+
+pub struct TrainOptions {
+    /// Scenarios as given on the command line (for the record) and as loaded.
+    pub scenario_names: Vec<String>,
+    pub scenarios: Vec<Scenario>,
+    pub steps: u64,
+    pub seed: u64,
+    pub preset: String,
+    pub config: TrainConfig,
+    pub init_from: Option<PathBuf>,
+    /// Run directory; `None` trains without writing anything (benchmarks).
+    pub out: Option<PathBuf>,
+    pub threads: usize,
+    /// The training device, autodiff enabled.
+    pub device: Device,
+}
+
+/// One finished episode, as `metrics.csv` has it.
+#[derive(Debug, Clone, Serialize)]
+pub struct EpisodeRecord {
+    pub env_step: u64,
+    pub episode: u64,
+    pub scenario: String,
+    pub reward: f32,
+    pub outcome: &'static str,
+    pub length: u32,
+    pub epsilon: f64,
+    /// Mean loss of the learning batches since the previous episode ended (empty before
+    /// learning starts).
+    pub mean_loss: Option<f32>,
+    /// Mean Q of the greedy function over the episode's greedy steps.
+    pub mean_q: Option<f32>,
+    pub no_op: f32,
+    pub select_rect: f32,
+    pub select_army: f32,
+    pub attack_screen: f32,
+    pub move_screen: f32,
+}
+
+/// What an environment has done in its current episode.
+#[derive(Debug, Clone, Default)]
+struct EpisodeTally {
+    reward: f32,
+    length: u32,
+    functions: [u32; FunctionId::ALL.len()],
+    q_sum: f64,
+    q_steps: u32,
+}
+
+struct Lane {
+    scenario: usize,
+    observation: Arc<Observation>,
+    state: Arc<SparseState>,
+    tally: EpisodeTally,
+}
+
+pub struct Trainer {
+    options: TrainOptions,
+    input: InputSpec,
+    envs: VecEnv,
+    lanes: Vec<Lane>,
+    memory: ReplayMemory,
+    learner: Learner,
+    rng: Pcg64Mcg,
+    env_steps: u64,
+    episodes: u64,
+    updates: u64,
+    losses: (f64, u32),
+    /// Envs created so far (each new one gets a seed of its own).
+    envs_made: u64,
+    metrics: Option<csv::Writer<std::fs::File>>,
+    recent_scores: std::collections::VecDeque<f32>,
+}
+
+const STOPPED: &str = "training stopped, the last checkpoint is kept";
+
+fn outcome_name(outcome: Outcome) -> &'static str {
+    match outcome {
+        Outcome::Win => "win",
+        Outcome::Draw => "draw",
+        Outcome::Loss => "loss",
+    }
+}
+
+impl Trainer {
+    pub fn new(options: TrainOptions) -> anyhow::Result<Self> {
+        anyhow::ensure!(!options.scenarios.is_empty(), "no scenario to train on");
+        let config = &options.config;
+        config
+            .validate()
+            .map_err(|(field, message)| anyhow::anyhow!("configuration: {field}: {message}"))?;
+        let size = config.network.screen_size as usize;
+        let features = options.scenarios[0].features.clone();
+        let channels = crate::env::channels(&features);
+        for s in &options.scenarios {
+            anyhow::ensure!(
+                s.features == features,
+                "{} and {} have different feature layers; one network cannot take both",
+                options.scenarios[0].name,
+                s.name
+            );
+        }
+        let input = InputSpec {
+            features,
+            channels,
+            size,
+        };
+        let mut network = QNetwork::new(&config.network, channels, &options.device, options.seed);
+        if let Some(from) = &options.init_from {
+            let donor = run::read_run_config(from)?;
+            anyhow::ensure!(
+                donor.train.network == config.network && donor.channels == channels,
+                "{}: its network ({} channels) differs from this run's ({} channels); \
+                 --init-from needs the same preset and feature layers",
+                from.display(),
+                donor.channels,
+                channels
+            );
+            network = run::load_network(&from.join(run::MODEL_FILE), network)?;
+        }
+        let learner = Learner::new(
+            network,
+            config.learning.clone(),
+            options.device.clone(),
+            input.features.clone(),
+            channels,
+            size,
+        );
+        let mut rng = Pcg64Mcg::seed_from_u64(options.seed);
+        let mut envs_made = 0;
+        let mut envs = Vec::with_capacity(config.envs);
+        let mut lane_scenarios = Vec::with_capacity(config.envs);
+        for _ in 0..config.envs {
+            let pick = rng.random_range(0..options.scenarios.len());
+            envs.push(Self::make_env(&options, pick, &mut envs_made));
+            lane_scenarios.push(pick);
+        }
+        let mut envs = VecEnv::from_envs(envs, options.threads);
+        let lanes = envs
+            .reset()
+            .into_iter()
+            .zip(lane_scenarios)
+            .map(|(first, scenario)| Lane {
+                scenario,
+                state: Arc::new(SparseState::from_compact(
+                    &first.observation.compact(&input.features),
+                )),
+                observation: first.observation,
+                tally: EpisodeTally::default(),
+            })
+            .collect();
+        let memory = ReplayMemory::new(config.replay.capacity, config.replay.priorities());
+        let metrics = match &options.out {
+            Some(dir) => Some(Self::prepare_run_dir(dir, &options, channels, &input)?),
+            None => None,
+        };
+        Ok(Self {
+            input,
+            envs,
+            lanes,
+            memory,
+            learner,
+            rng,
+            env_steps: 0,
+            episodes: 0,
+            updates: 0,
+            losses: (0.0, 0),
+            envs_made,
+            metrics,
+            recent_scores: Default::default(),
+            options,
+        })
+    }
+
+    fn make_env(options: &TrainOptions, scenario: usize, made: &mut u64) -> Env {
+        let mut scenario = options.scenarios[scenario].clone();
+        scenario.screen_size = options.config.network.screen_size;
+        *made += 1;
+        Env::new(scenario, env_seed(options.seed, *made - 1))
+    }
+
+    fn prepare_run_dir(
+        dir: &std::path::Path,
+        options: &TrainOptions,
+        channels: usize,
+        input: &InputSpec,
+    ) -> anyhow::Result<csv::Writer<std::fs::File>> {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let run = RunConfig {
+            scenarios: options.scenario_names.clone(),
+            steps: options.steps,
+            seed: options.seed,
+            preset: options.preset.clone(),
+            init_from: options.init_from.clone(),
+            channels,
+            features: input.features.clone(),
+            train: options.config.clone(),
+        };
+        run::write_atomic(&dir.join(CONFIG_FILE), toml::to_string(&run)?.as_bytes())?;
+        let path = dir.join(METRICS_FILE);
+        Ok(csv::Writer::from_path(&path)
+            .with_context(|| format!("cannot write {}", path.display()))?)
+    }
+
+    pub fn env_steps(&self) -> u64 {
+        self.env_steps
+    }
+
+    pub fn updates(&self) -> u64 {
+        self.updates
+    }
+
+    pub fn episodes(&self) -> u64 {
+        self.episodes
+    }
+
+    pub fn memory(&self) -> &ReplayMemory {
+        &self.memory
+    }
+
+    pub fn network(&self) -> &QNetwork {
+        &self.learner.online
+    }
+
+    /// Mean score (win 1, draw 0.5) of the last 100 episodes.
+    pub fn recent_score(&self) -> Option<f32> {
+        (!self.recent_scores.is_empty())
+            .then(|| self.recent_scores.iter().sum::<f32>() / self.recent_scores.len() as f32)
+    }
+
+    pub fn epsilon(&self) -> f64 {
+        if self.env_steps < self.options.config.learning.learning_starts {
+            1.0
+        } else {
+            self.options
+                .config
+                .exploration
+                .epsilon(self.env_steps, self.options.steps)
+        }
+    }
+
+    /// One step of every environment, then the learning batches and target copies due.
+    pub fn step(&mut self) -> anyhow::Result<Vec<EpisodeRecord>> {
+        let epsilon = self.epsilon();
+        let policy = Policy::new(&self.learner.online, self.input.clone());
+        let states: Vec<&SparseState> = self.lanes.iter().map(|l| &*l.state).collect();
+        let available: Vec<u8> = self
+            .lanes
+            .iter()
+            .map(|l| available_bits(&l.observation.available_actions))
+            .collect();
+        let decisions: Vec<Decision> = policy.act(&states, &available, epsilon, &mut self.rng);
+        let size = self.input.size;
+        let features = &self.input.features;
+        let steps = self.envs.run(|i, env| {
+            let step = env.step(&decisions[i].action.to_action(size))?;
+            let state = SparseState::from_compact(&step.observation.compact(features));
+            Ok::<_, crate::env::ActionError>((step, Arc::new(state)))
+        });
+        let mut finished = Vec::new();
+        for (i, result) in steps.into_iter().enumerate() {
+            let (step, next_state) = result.context("the policy chose an invalid action")?;
+            let decision = decisions[i];
+            self.memory.push(Transition {
+                state: self.lanes[i].state.clone(),
+                action: decision.action,
+                reward: step.reward,
+                next_state: next_state.clone(),
+                next_available: available_bits(&step.observation.available_actions),
+                terminal: step.last(),
+            });
+            let tally = &mut self.lanes[i].tally;
+            tally.reward += step.reward;
+            tally.length += 1;
+            tally.functions[decision.action.function as usize] += 1;
+            if let Some(q) = decision.greedy_q {
+                tally.q_sum += q as f64;
+                tally.q_steps += 1;
+            }
+            self.env_steps += 1;
+            if let Some(outcome) = step.outcome {
+                finished.push(self.finish_episode(i, outcome, epsilon));
+            } else {
+                self.lanes[i].observation = step.observation;
+                self.lanes[i].state = next_state;
+            }
+        }
+        self.learn_due()?;
+        Ok(finished)
+    }
+
+    /// Records lane `i`'s episode and starts its next one (on a newly drawn scenario).
+    fn finish_episode(&mut self, i: usize, outcome: Outcome, epsilon: f64) -> EpisodeRecord {
+        self.episodes += 1;
+        let tally = std::mem::take(&mut self.lanes[i].tally);
+        let (loss_sum, loss_n) = std::mem::take(&mut self.losses);
+        let share = |f: FunctionId| {
+            let index = FunctionId::ALL
+                .iter()
+                .position(|g| *g == f)
+                .expect("a function");
+            tally.functions[index] as f32 / tally.length.max(1) as f32
+        };
+        let score = match outcome {
+            Outcome::Win => 1.0,
+            Outcome::Draw => 0.5,
+            Outcome::Loss => 0.0,
+        };
+        if self.recent_scores.len() == 100 {
+            self.recent_scores.pop_front();
+        }
+        self.recent_scores.push_back(score);
+        let record = EpisodeRecord {
+            env_step: self.env_steps,
+            episode: self.episodes,
+            scenario: self.options.scenarios[self.lanes[i].scenario].name.clone(),
+            reward: tally.reward,
+            outcome: outcome_name(outcome),
+            length: tally.length,
+            epsilon,
+            mean_loss: (loss_n > 0).then(|| (loss_sum / loss_n as f64) as f32),
+            mean_q: (tally.q_steps > 0).then(|| (tally.q_sum / tally.q_steps as f64) as f32),
+            no_op: share(FunctionId::NoOp),
+            select_rect: share(FunctionId::SelectRect),
+            select_army: share(FunctionId::SelectArmy),
+            attack_screen: share(FunctionId::AttackScreen),
+            move_screen: share(FunctionId::MoveScreen),
+        };
+        let pick = if self.options.scenarios.len() > 1 {
+            self.rng.random_range(0..self.options.scenarios.len())
+        } else {
+            0
+        };
+        if pick != self.lanes[i].scenario {
+            self.envs.envs_mut()[i] = Self::make_env(&self.options, pick, &mut self.envs_made);
+            self.lanes[i].scenario = pick;
+        }
+        let first: TimeStep = self.envs.envs_mut()[i].reset();
+        self.lanes[i].state = Arc::new(SparseState::from_compact(
+            &first.observation.compact(&self.input.features),
+        ));
+        self.lanes[i].observation = first.observation;
+        record
+    }
+
+    /// The learning batches and target copies that the env steps just taken made due.
+    fn learn_due(&mut self) -> anyhow::Result<()> {
+        let learning = &self.options.config.learning;
+        let (before, now) = (self.env_steps - self.envs.len() as u64, self.env_steps);
+        if now < learning.learning_starts || self.memory.len() < learning.batch_size {
+            return Ok(());
+        }
+        let start = before.max(learning.learning_starts);
+        let batches = now / learning.train_every - start / learning.train_every;
+        let beta = self.options.config.replay.beta(now, self.options.steps);
+        for _ in 0..batches {
+            let sample = self.memory.sample(learning.batch_size, beta, &mut self.rng);
+            let batch: Vec<&Transition> =
+                sample.indices.iter().map(|&i| self.memory.get(i)).collect();
+            let result = self.learner.learn(&batch, &sample.weights);
+            anyhow::ensure!(
+                result.loss.is_finite(),
+                "the loss became {} at env step {} (update {}); {STOPPED}",
+                result.loss,
+                now,
+                self.updates
+            );
+            self.memory.update_priorities(&sample.indices, &result.td);
+            self.losses.0 += result.loss as f64;
+            self.losses.1 += 1;
+            self.updates += 1;
+        }
+        if now / learning.target_update > before / learning.target_update {
+            self.learner.update_target();
+        }
+        Ok(())
+    }
+
+    pub fn write_metrics(&mut self, records: &[EpisodeRecord]) -> anyhow::Result<()> {
+        if let Some(writer) = &mut self.metrics {
+            for r in records {
+                writer.serialize(r)?;
+            }
+            writer.flush()?;
+        }
+        Ok(())
+    }
+
+    /// Saves the online network, unless its outputs are no longer finite (then the last
+    /// good checkpoint stays and training stops).
+    pub fn checkpoint(&self, finished: bool) -> anyhow::Result<()> {
+        if let Some(dir) = &self.options.out {
+            let probe: Vec<&SparseState> = self.lanes.iter().map(|l| &*l.state).collect();
+            let q = Policy::new(&self.learner.online, self.input.clone()).q_values(&probe);
+            anyhow::ensure!(
+                q.iter().flatten().flatten().all(|v| v.is_finite()),
+                "the network's Q values are no longer finite at env step {}; {STOPPED}",
+                self.env_steps
+            );
+            save_checkpoint(
+                dir,
+                &self.learner.online,
+                &CheckpointInfo {
+                    env_steps: self.env_steps,
+                    episodes: self.episodes,
+                    finished,
+                },
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Trains for the configured steps, checkpointing on the way, then evaluates greedily.
+    pub fn run(
+        mut self,
+        progress: &indicatif::ProgressBar,
+    ) -> anyhow::Result<(Trainer, Vec<EvalRow>)> {
+        let every = self.options.config.checkpoint_every;
+        while self.env_steps < self.options.steps {
+            let before = self.env_steps;
+            let records = self.step()?;
+            self.write_metrics(&records)?;
+            if self.env_steps / every > before / every {
+                self.checkpoint(false)?;
+            }
+            progress.set_position(self.env_steps.min(self.options.steps));
+            if let Some(score) = self.recent_score() {
+                progress.set_message(format!(
+                    "score(100) {score:.2}  eps {:.3}  episodes {}",
+                    self.epsilon(),
+                    self.episodes
+                ));
+            }
+        }
+        self.checkpoint(true)?;
+        progress.finish();
+        let rows = self.evaluate()?;
+        Ok((self, rows))
+    }
+
+    /// Greedy evaluation on every training scenario; written to the run directory.
+    pub fn evaluate(&self) -> anyhow::Result<Vec<EvalRow>> {
+        let episodes = self.options.config.eval_episodes;
+        let mut rows = Vec::new();
+        let policy = Policy::new(&self.learner.online, self.input.clone());
+        for scenario in &self.options.scenarios {
+            let mut scenario = scenario.clone();
+            scenario.screen_size = self.options.config.network.screen_size;
+            rows.push(evaluate_policy(
+                &policy,
+                &scenario,
+                "trained",
+                episodes,
+                self.options.seed.wrapping_add(1),
+                0.0,
+                self.options.threads,
+            )?);
+        }
+        if let Some(dir) = &self.options.out {
+            run::write_atomic(
+                &dir.join(EVAL_FILE),
+                serde_json::to_string_pretty(&rows)?.as_bytes(),
+            )?;
+        }
+        Ok(rows)
+    }
+}
+
+/// A policy's score table row on `scenario` (already at the policy's screen size): the
+/// same evaluation as the scripted players get.
+pub fn evaluate_policy(
+    policy: &Policy,
+    scenario: &Scenario,
+    name: &str,
+    episodes: u32,
+    seed: u64,
+    epsilon: f64,
+    threads: usize,
+) -> anyhow::Result<EvalRow> {
+    let make = |player_seed: u64| -> Box<dyn crate::players::Player> {
+        Box::new(DqnPlayer::new(
+            name.to_string(),
+            policy.clone(),
+            epsilon,
+            player_seed,
+        ))
+    };
+    let progress = indicatif::ProgressBar::hidden();
+    Ok(eval::evaluate(
+        scenario, name, &make, episodes, seed, threads, &progress,
+    )?)
+}
