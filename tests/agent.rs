@@ -323,9 +323,7 @@ fn target_copy_and_checkpoint_round_trip_keep_q_values() {
         network,
         config.learning.clone(),
         device.clone(),
-        input.features.clone(),
-        input.channels,
-        input.size,
+        input.clone(),
     );
     let states: Vec<Arc<SparseState>> = observed_states(&input, 9)
         .into_iter()
@@ -496,14 +494,7 @@ fn the_learner_finds_the_best_function_and_pixel_of_a_contextual_bandit() {
     let config = TrainConfig::tiny();
     let device = Device::flex().autodiff();
     let network = QNetwork::new(&config.network, input.channels, &device, 3);
-    let mut learner = Learner::new(
-        network,
-        config.learning.clone(),
-        device,
-        input.features.clone(),
-        input.channels,
-        input.size,
-    );
+    let mut learner = Learner::new(network, config.learning.clone(), device, input.clone());
     let states: Vec<Arc<SparseState>> = observed_states(&input, 20)
         .into_iter()
         .map(Arc::new)

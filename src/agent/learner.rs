@@ -10,6 +10,7 @@ use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
 use super::action::{COMPONENTS, used_components};
 use super::config::{LearningConfig, LossFormula};
 use super::network::{QNetwork, QValues};
+use super::policy::InputSpec;
 use super::replay::Transition;
 use crate::env::{FunctionId, SparseState};
 use crate::scenario::FeatureConfig;
@@ -139,21 +140,12 @@ pub struct Learner {
     config: LearningConfig,
     /// Training device (autodiff).
     device: Device,
-    features: FeatureConfig,
-    channels: usize,
-    size: usize,
+    input: InputSpec,
 }
 
 impl Learner {
     /// `online` must live on `device` (an autodiff device).
-    pub fn new(
-        online: QNetwork,
-        config: LearningConfig,
-        device: Device,
-        features: FeatureConfig,
-        channels: usize,
-        size: usize,
-    ) -> Self {
+    pub fn new(online: QNetwork, config: LearningConfig, device: Device, input: InputSpec) -> Self {
         let optimizer = AdamConfig::new()
             .with_weight_decay(Some(WeightDecayConfig::new(config.l2)))
             .init();
@@ -163,9 +155,7 @@ impl Learner {
             optimizer,
             config,
             device,
-            features,
-            channels,
-            size,
+            input,
         }
     }
 
@@ -178,7 +168,8 @@ impl Learner {
         states: impl ExactSizeIterator<Item = &'a SparseState>,
         device: &Device,
     ) -> Tensor<4> {
-        state_batch(states, &self.features, self.channels, self.size, device)
+        let spec = &self.input;
+        state_batch(states, &spec.features, spec.channels, spec.size, device)
     }
 
     /// One gradient step on `batch` with importance weights `weights`.

@@ -147,9 +147,7 @@ impl Trainer {
             network,
             config.learning.clone(),
             options.device.clone(),
-            input.features.clone(),
-            channels,
-            size,
+            input.clone(),
         );
         let mut rng = Pcg64Mcg::seed_from_u64(options.seed);
         let mut envs_made = 0;
