@@ -682,3 +682,52 @@ fn a_diverging_loss_stops_the_run_and_keeps_the_last_checkpoint() {
     let fresh = QNetwork::new(&config.network, 6, &Device::flex(), 0);
     run::load_network(&dir.join(run::MODEL_FILE), fresh).expect("the last checkpoint loads");
 }
+
+#[test]
+fn several_scenarios_are_drawn_per_episode_and_others_refused() {
+    let _turn = serial();
+    let mut config = TrainConfig::tiny();
+    config.eval_episodes = 4;
+    let dir = tempdir("multi");
+    let scenarios = vec![common::scenario("4m"), common::scenario("8m")];
+    let trainer = Trainer::new(TrainOptions {
+        scenario_names: vec!["4m".into(), "8m".into()],
+        scenarios: scenarios.clone(),
+        steps: 400,
+        seed: 4,
+        preset: "tiny".into(),
+        config: config.clone(),
+        init_from: None,
+        out: Some(dir.clone()),
+        threads: 2,
+        device: Device::flex().autodiff(),
+    })
+    .unwrap();
+    let (_, rows) = trainer.run(&indicatif::ProgressBar::hidden()).unwrap();
+    assert_eq!(rows.len(), 2, "one evaluation row per training scenario");
+    let metrics = std::fs::read_to_string(dir.join(run::METRICS_FILE)).unwrap();
+    assert!(
+        metrics.contains(",4m,") && metrics.contains(",8m,"),
+        "both scenarios played"
+    );
+
+    let mixed = Trainer::new(TrainOptions {
+        scenario_names: vec!["8m".into(), "8s".into()],
+        scenarios: vec![common::scenario("8m"), common::scenario("8s")],
+        steps: 10,
+        seed: 4,
+        preset: "tiny".into(),
+        config,
+        init_from: None,
+        out: None,
+        threads: 1,
+        device: Device::flex().autodiff(),
+    });
+    assert!(
+        mixed
+            .err()
+            .unwrap()
+            .to_string()
+            .contains("different feature layers")
+    );
+}
