@@ -23,11 +23,13 @@ impl ComponentAction {
         FunctionId::ALL[self.function as usize]
     }
 
+    /// The index component `component` took (the function's own index for FUNCTION).
     pub fn pixel(&self, component: usize) -> u32 {
         match component {
+            FUNCTION => self.function as u32,
             SCREEN => self.screen,
             SCREEN2 => self.screen2,
-            _ => self.function as u32,
+            _ => panic!("component {component} of {COMPONENTS}"),
         }
     }
 

@@ -7,7 +7,7 @@ use burn::optim::decay::WeightDecayConfig;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
 
-use super::action::{COMPONENTS, used_components};
+use super::action::{COMPONENTS, FUNCTION, SCREEN, SCREEN2, used_components};
 use super::config::{LearningConfig, LossFormula};
 use super::network::{QNetwork, QValues};
 use super::policy::InputSpec;
@@ -195,14 +195,14 @@ impl Learner {
             TensorData::new(available, [n, FunctionId::ALL.len()]),
             &plain,
         );
-        let next_function = chooser.components[0]
+        let next_function = chooser.components[FUNCTION]
             .clone()
             .mask_fill(unavailable, f32::NEG_INFINITY)
             .argmax(1);
         let next_indices = [
             next_function.clone(),
-            chooser.components[1].clone().argmax(1),
-            chooser.components[2].clone().argmax(1),
+            chooser.components[SCREEN].clone().argmax(1),
+            chooser.components[SCREEN2].clone().argmax(1),
         ];
         let next_q = gather_components(&target_q, &next_indices);
         let next_mask = component_table(&plain).select(0, next_function.flatten(0, 1));

@@ -6,7 +6,9 @@ use burn::tensor::Device;
 use rand::{Rng, RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
-use super::action::{COMPONENTS, ComponentAction, argmax, available_bits, masked_argmax};
+use super::action::{
+    COMPONENTS, ComponentAction, FUNCTION, SCREEN, SCREEN2, argmax, available_bits, masked_argmax,
+};
 use super::learner::state_batch;
 use super::network::QNetwork;
 use crate::env::{Action, FunctionId, Observation, SparseState};
@@ -76,14 +78,14 @@ impl Policy {
 
     /// Greedy: the best available function, then each component's best pixel on its own.
     pub fn greedy(q: &[Vec<f32>; COMPONENTS], available: u8) -> Decision {
-        let function = masked_argmax(&q[0], available);
+        let function = masked_argmax(&q[FUNCTION], available);
         Decision {
             action: ComponentAction {
                 function: function as u8,
-                screen: argmax(&q[1]) as u32,
-                screen2: argmax(&q[2]) as u32,
+                screen: argmax(&q[SCREEN]) as u32,
+                screen2: argmax(&q[SCREEN2]) as u32,
             },
-            greedy_q: Some(q[0][function]),
+            greedy_q: Some(q[FUNCTION][function]),
         }
     }
 

@@ -241,10 +241,6 @@ impl Trainer {
         &self.memory
     }
 
-    pub fn network(&self) -> &QNetwork {
-        &self.learner.online
-    }
-
     /// Mean score (win 1, draw 0.5) of the last 100 episodes.
     pub fn recent_score(&self) -> Option<f32> {
         (!self.recent_scores.is_empty())
