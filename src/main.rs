@@ -211,10 +211,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Train(args) => train(scenarios(&args.scenario)?, &args),
         Command::Bench(BenchCommand::Train(args)) => {
             let scenario = load(&args.scenario)?;
-            let mut config = TrainConfig::preset(&args.preset)?;
-            if let Some(path) = &args.config {
-                config = TrainConfig::from_file(&config, path)?;
-            }
+            let config = TrainConfig::resolve(&args.preset, args.config.as_deref())?;
             let (device, line) = device::select(args.device)?;
             eprintln!("{line}");
             let report = skirmish::bench::bench_train(
@@ -296,10 +293,7 @@ fn threads(requested: Option<usize>) -> anyhow::Result<usize> {
 
 fn train(scenarios: Vec<Scenario>, args: &TrainArgs) -> anyhow::Result<()> {
     anyhow::ensure!(args.steps >= 1, "--steps must be at least 1");
-    let mut config = TrainConfig::preset(&args.preset)?;
-    if let Some(path) = &args.config {
-        config = TrainConfig::from_file(&config, path)?;
-    }
+    let mut config = TrainConfig::resolve(&args.preset, args.config.as_deref())?;
     if let Some(envs) = args.envs {
         config.envs = envs;
     }

@@ -563,18 +563,26 @@ fn the_learner_finds_the_best_function_and_pixel_of_a_contextual_bandit() {
     }
 }
 
-fn tiny_run(dir: &std::path::Path, config: TrainConfig, steps: u64) -> anyhow::Result<Trainer> {
-    let trainer = Trainer::new(TrainOptions {
-        scenario_names: vec!["4m".into()],
-        scenarios: vec![common::scenario("4m")],
+/// Training on the named shipped scenarios with `config`, seed 1, writing nothing.
+fn options(names: &[&str], config: TrainConfig, steps: u64) -> TrainOptions {
+    TrainOptions {
+        scenario_names: names.iter().map(|n| n.to_string()).collect(),
+        scenarios: names.iter().map(|n| common::scenario(n)).collect(),
         steps,
         seed: 1,
         preset: "tiny".into(),
         config,
         init_from: None,
-        out: Some(dir.to_path_buf()),
+        out: None,
         threads: 2,
         device: Device::flex().autodiff(),
+    }
+}
+
+fn tiny_run(dir: &std::path::Path, config: TrainConfig, steps: u64) -> anyhow::Result<Trainer> {
+    let trainer = Trainer::new(TrainOptions {
+        out: Some(dir.to_path_buf()),
+        ..options(&["4m"], config, steps)
     })?;
     Ok(trainer.run(&indicatif::ProgressBar::hidden())?.0)
 }
@@ -640,16 +648,8 @@ fn a_seeded_run_writes_its_directory_and_repeats_exactly() {
     let mut other = TrainConfig::tiny();
     other.network.dense = vec![8];
     let refused = Trainer::new(TrainOptions {
-        scenario_names: vec!["4m".into()],
-        scenarios: vec![scenario],
-        steps: 10,
-        seed: 1,
-        preset: "tiny".into(),
-        config: other,
         init_from: Some(a.clone()),
-        out: None,
-        threads: 1,
-        device: Device::flex().autodiff(),
+        ..options(&["4m"], other, 10)
     });
     assert!(
         refused
@@ -689,18 +689,10 @@ fn several_scenarios_are_drawn_per_episode_and_others_refused() {
     let mut config = TrainConfig::tiny();
     config.eval_episodes = 4;
     let dir = tempdir("multi");
-    let scenarios = vec![common::scenario("4m"), common::scenario("8m")];
     let trainer = Trainer::new(TrainOptions {
-        scenario_names: vec!["4m".into(), "8m".into()],
-        scenarios: scenarios.clone(),
-        steps: 400,
         seed: 4,
-        preset: "tiny".into(),
-        config: config.clone(),
-        init_from: None,
         out: Some(dir.clone()),
-        threads: 2,
-        device: Device::flex().autodiff(),
+        ..options(&["4m", "8m"], config.clone(), 400)
     })
     .unwrap();
     let (_, rows) = trainer.run(&indicatif::ProgressBar::hidden()).unwrap();
@@ -711,18 +703,7 @@ fn several_scenarios_are_drawn_per_episode_and_others_refused() {
         "both scenarios played"
     );
 
-    let mixed = Trainer::new(TrainOptions {
-        scenario_names: vec!["8m".into(), "8s".into()],
-        scenarios: vec![common::scenario("8m"), common::scenario("8s")],
-        steps: 10,
-        seed: 4,
-        preset: "tiny".into(),
-        config,
-        init_from: None,
-        out: None,
-        threads: 1,
-        device: Device::flex().autodiff(),
-    });
+    let mixed = Trainer::new(options(&["8m", "8s"], config, 10));
     assert!(
         mixed
             .err()

@@ -6,8 +6,8 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::replay::PriorityConfig;
-use crate::scenario::AssetError;
 use crate::scenario::source::Source;
+use crate::scenario::{AssetError, Scenario};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -39,6 +39,15 @@ pub struct NetworkConfig {
     pub pool: usize,
     /// Hidden dense layers of the value and function branches.
     pub dense: Vec<usize>,
+}
+
+impl NetworkConfig {
+    /// The scenario as this network sees it: its screen at the network's input size.
+    pub fn observe(&self, scenario: &Scenario) -> Scenario {
+        let mut scenario = scenario.clone();
+        scenario.screen_size = self.screen_size;
+        scenario
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -255,6 +264,15 @@ impl TrainConfig {
             "tiny" => Ok(Self::tiny()),
             other => anyhow::bail!("unknown preset {other:?} (presets: {})", PRESETS.join(", ")),
         }
+    }
+
+    /// The named preset, with the TOML file at `overrides` laid over it if given.
+    pub fn resolve(preset: &str, overrides: Option<&Path>) -> anyhow::Result<Self> {
+        let config = Self::preset(preset)?;
+        Ok(match overrides {
+            Some(path) => Self::from_file(&config, path)?,
+            None => config,
+        })
     }
 
     /// The preset with the values the TOML file at `path` sets laid over it. Every key

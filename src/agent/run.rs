@@ -126,9 +126,7 @@ impl Model {
             self.run.channels,
             channels
         );
-        let mut scenario = scenario.clone();
-        scenario.screen_size = self.run.train.network.screen_size;
-        Ok(scenario)
+        Ok(self.run.train.network.observe(scenario))
     }
 
     pub fn policy(&self, scenario: &Scenario) -> Policy {

@@ -196,8 +196,7 @@ impl Trainer {
     }
 
     fn make_env(options: &TrainOptions, scenario: usize, made: &mut u64) -> Env {
-        let mut scenario = options.scenarios[scenario].clone();
-        scenario.screen_size = options.config.network.screen_size;
+        let scenario = options.config.network.observe(&options.scenarios[scenario]);
         *made += 1;
         Env::new(scenario, env_seed(options.seed, *made - 1))
     }
@@ -463,8 +462,7 @@ impl Trainer {
         let mut rows = Vec::new();
         let policy = Policy::new(&self.learner.online, self.input.clone());
         for scenario in &self.options.scenarios {
-            let mut scenario = scenario.clone();
-            scenario.screen_size = self.options.config.network.screen_size;
+            let scenario = self.options.config.network.observe(scenario);
             rows.push(evaluate_policy(
                 &policy,
                 &scenario,
