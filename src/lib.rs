@@ -7,12 +7,14 @@
 //! - [`env`]: the PySC2-shaped environment (feature layers, actions, reward, `VecEnv`).
 //! - [`players`]: the `Player` trait and the scripted baselines.
 //! - [`eval`]: score tables of players on scenarios.
+//! - [`experiment`]: experiment files, their jobs (here or on a cluster) and reports.
 //! - [`bench`]: simulation and environment benchmarks.
 
 pub mod agent;
 pub mod bench;
 pub mod env;
 pub mod eval;
+pub mod experiment;
 pub mod players;
 pub mod scenario;
 pub mod sim;

@@ -6,7 +6,7 @@ use clap::{Args, Parser, Subcommand};
 
 use skirmish::agent::{DeviceChoice, Model, TrainConfig, TrainOptions, Trainer, device};
 use skirmish::players::Scripted;
-use skirmish::scenario::{SHIPPED_SCENARIOS, Scenario, UnitTypes, resolve_scenario};
+use skirmish::scenario::{Scenario, UnitTypes, expand_all, resolve_scenario};
 use skirmish::sim::{EpisodeStatus, Outcome, Simulation};
 
 /// StarCraft II-style combat micro for deep RL, without StarCraft II.
@@ -28,9 +28,48 @@ enum Command {
     Train(TrainArgs),
     /// Score table of scripted players and trained models on scenarios.
     Eval(EvalArgs),
+    /// Run an experiment file: its trainings, curricula and evaluations, then its report.
+    Experiment(ExperimentArgs),
     /// Benchmarks.
     #[command(subcommand)]
     Bench(BenchCommand),
+}
+
+#[derive(Args)]
+struct ExperimentArgs {
+    /// The experiment file (TOML; see experiments/).
+    file: PathBuf,
+    /// Experiment folder (default: runs/<experiment name>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Jobs run at once on this machine, each in a process of its own.
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
+    /// Replace every run's preset (e.g. cpu or tiny for a smoke version).
+    #[arg(long)]
+    preset: Option<String>,
+    /// Multiply every run's and curriculum stage's steps.
+    #[arg(long)]
+    steps_scale: Option<f64>,
+    /// Replace the episodes of every evaluation and curriculum selection.
+    #[arg(long)]
+    episodes: Option<u32>,
+    /// Device for training and evaluating models.
+    #[arg(long, value_enum, default_value = "auto")]
+    device: DeviceChoice,
+    /// Write the jobs as command lines (plus SLURM and GNU parallel scripts) into DIR
+    /// instead of running them.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["collect", "job"])]
+    emit_jobs: Option<PathBuf>,
+    /// Only build the report from the run directories already there.
+    #[arg(long, conflicts_with = "job")]
+    collect: bool,
+    /// Run this one job (an id from the emitted job lines) in this process.
+    #[arg(long)]
+    job: Option<String>,
+    /// Worker threads per job (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
 }
 
 #[derive(Args)]
@@ -185,20 +224,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     };
     let load = |arg: &str| -> anyhow::Result<Scenario> { Ok(resolve_scenario(arg, &unit_types)?) };
     let scenarios = |args: &[String]| -> anyhow::Result<Vec<Scenario>> {
-        let mut out = Vec::new();
-        for arg in args {
-            if arg == "all" {
-                for (name, _) in SHIPPED_SCENARIOS
-                    .iter()
-                    .filter(|(name, _)| *name != "4-32m")
-                {
-                    out.push(load(name)?);
-                }
-            } else {
-                out.push(load(arg)?);
-            }
-        }
-        Ok(out)
+        expand_all(args).iter().map(|arg| load(arg)).collect()
     };
     // No command: `train` with all its defaults.
     let command = cli.command.unwrap_or_else(|| {
@@ -239,6 +265,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Eval(args) => eval(&scenarios(&args.scenario)?, &args),
+        Command::Experiment(args) => experiment(&args, cli.unit_types.clone(), &unit_types),
         Command::Bench(BenchCommand::Env(args)) => {
             args.check()?;
             let report =
@@ -445,6 +472,100 @@ fn eval(scenarios: &[Scenario], args: &EvalArgs) -> anyhow::Result<()> {
             .with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(())
+}
+
+fn experiment(
+    args: &ExperimentArgs,
+    unit_types_file: Option<PathBuf>,
+    unit_types: &UnitTypes,
+) -> anyhow::Result<()> {
+    use skirmish::experiment;
+    if let Some(scale) = args.steps_scale {
+        anyhow::ensure!(scale > 0.0, "--steps-scale must be positive");
+    }
+    anyhow::ensure!(args.episodes != Some(0), "--episodes must be at least 1");
+    if let Some(preset) = &args.preset {
+        TrainConfig::preset(preset)?;
+    }
+    let overrides = experiment::Overrides {
+        preset: args.preset.clone(),
+        steps_scale: args.steps_scale,
+        episodes: args.episodes,
+    };
+    let plan = experiment::plan(&args.file, args.out.as_deref(), overrides)?;
+    let command = experiment::JobCommand {
+        unit_types: unit_types_file.map(std::path::absolute).transpose()?,
+        device: args.device,
+    };
+    if let Some(id) = &args.job {
+        let (device, line) = device::select(args.device)?;
+        eprintln!("{id}: {line}");
+        let context = experiment::JobContext {
+            unit_types,
+            device,
+            threads: threads(args.threads)?,
+        };
+        return experiment::run_one_job(&plan, id, &context, unit_types);
+    }
+    if let Some(dir) = &args.emit_jobs {
+        let files = experiment::emit_jobs(&plan, &command, dir)?;
+        println!(
+            "{} jobs in {} waves; written: {}",
+            plan.jobs.len(),
+            plan.jobs.iter().map(|j| j.wave + 1).max().unwrap_or(0),
+            files
+                .iter()
+                .map(|f| f.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        println!(
+            "run them in order (e.g. `bash {0}/jobs.txt`, `bash {0}/parallel.sh`, `bash {0}/slurm.sh`), then:\n  \
+             skirmish experiment {1} --out {2} --collect",
+            dir.display(),
+            args.file.display(),
+            plan.out.display()
+        );
+        return Ok(());
+    }
+    // The report says how to run this again.
+    let again = command.line(&plan, None);
+    let start = std::time::Instant::now();
+    let mut failure = None;
+    if !args.collect {
+        anyhow::ensure!(args.jobs >= 1, "--jobs must be at least 1");
+        let progress = indicatif::ProgressBar::new(plan.jobs.len() as u64).with_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} jobs  {elapsed}  {msg}")
+                .expect("a valid template"),
+        );
+        let program = std::env::current_exe().context("the path of this program")?;
+        let summary =
+            experiment::run_plan(&plan, &command, &program, args.jobs, unit_types, &progress)?;
+        progress.finish_and_clear();
+        eprintln!(
+            "{}: {} jobs ran, {} were already done, {} failed, {} blocked ({:.0} s)",
+            plan.experiment.name.get_ref(),
+            summary.ran,
+            summary.skipped,
+            summary.failed.len(),
+            summary.blocked,
+            start.elapsed().as_secs_f64()
+        );
+        if !summary.failed.is_empty() {
+            failure = Some(anyhow::anyhow!(
+                "failed jobs (see their logs): {}",
+                summary
+                    .failed
+                    .iter()
+                    .map(|(id, log)| format!("{id} ({})", log.display()))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
+        }
+    }
+    let (report, missing) = experiment::write_report(&plan, &again)?;
+    println!("report: {} ({missing} jobs not done)", report.display());
+    failure.map_or(Ok(()), Err)
 }
 
 fn simulate(scenario: Scenario, episodes: u32, seed: u64) -> anyhow::Result<()> {

@@ -13,7 +13,10 @@ pub trait Player: Send {
 }
 
 /// The scripted baselines (SPEC §5).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, clap::ValueEnum, serde::Serialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, clap::ValueEnum, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
 pub enum Scripted {
     /// No Action: always no_op (its units still fight what comes in range).
     Na,

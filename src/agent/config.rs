@@ -289,27 +289,30 @@ impl TrainConfig {
         let overrides: toml::Table = source.parse()?;
         let spans = toml::de::DeTable::parse(text)
             .map_err(|e| source.error(e.span().unwrap_or(0..0), "?", e.message().trim()))?;
-        let mut merged = toml::Table::try_from(base).expect("a config serialises");
-        // One key at a time, so that a wrong one is named and located.
-        for (path, span) in leaves(spans.get_ref(), "") {
+        base.with_overrides(&overrides).map_err(|(field, message)| {
+            match find(spans.get_ref(), &field) {
+                Some(span) => source.error(span, &field, message),
+                None => source.file_error(&field, message),
+            }
+        })
+    }
+
+    /// This configuration with the values of `overrides` (a table shaped like the config)
+    /// laid over it, one key at a time so that a wrong one is named: Err((field, why)).
+    pub fn with_overrides(&self, overrides: &toml::Table) -> Result<Self, (String, String)> {
+        let mut merged = toml::Table::try_from(self).expect("a config serialises");
+        for path in table_leaves(overrides, &[]) {
             let field = path.join(".");
-            let value = lookup(&overrides, &path)
-                .expect("the key was parsed")
-                .clone();
+            let value = lookup(overrides, &path).expect("a leaf").clone();
             if !set(&mut merged, &path, value) {
-                return Err(source.error(span, &field, "unknown field"));
+                return Err((field, "unknown field".into()));
             }
             if let Err(e) = merged.clone().try_into::<Self>() {
-                return Err(source.error(span, &field, e.message().trim()));
+                return Err((field, e.message().trim().to_string()));
             }
         }
         let config: Self = merged.try_into().expect("checked key by key");
-        config
-            .validate()
-            .map_err(|(field, message)| match find(spans.get_ref(), &field) {
-                Some(span) => source.error(span, &field, message),
-                None => source.file_error(&field, message),
-            })?;
+        config.validate()?;
         Ok(config)
     }
 
@@ -388,6 +391,20 @@ fn leaves(table: &toml::de::DeTable, prefix: &str) -> Vec<(Vec<String>, std::ops
         match value.get_ref().as_table() {
             Some(inner) => out.extend(leaves(inner, &path.join("."))),
             None => out.push((path, key.span())),
+        }
+    }
+    out
+}
+
+/// Every non-table value's dotted path in a plain table.
+fn table_leaves(table: &toml::Table, prefix: &[String]) -> Vec<Vec<String>> {
+    let mut out = Vec::new();
+    for (key, value) in table {
+        let mut path = prefix.to_vec();
+        path.push(key.clone());
+        match value.as_table() {
+            Some(inner) => out.extend(table_leaves(inner, &path)),
+            None => out.push(path),
         }
     }
     out

@@ -18,7 +18,7 @@ pub mod replay;
 pub mod run;
 pub mod train;
 
-pub use config::{LossFormula, TrainConfig};
+pub use config::{LossFormula, PRESETS, TrainConfig};
 pub use device::DeviceChoice;
 pub use run::Model;
 pub use train::{TrainOptions, Trainer, evaluate_policy};

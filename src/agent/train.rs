@@ -40,6 +40,24 @@ pub struct TrainOptions {
     pub device: Device,
 }
 
+impl TrainOptions {
+    /// What the run directory's `config.toml` records for these options (at least one
+    /// scenario needed).
+    pub fn run_config(&self) -> RunConfig {
+        let features = self.scenarios[0].features.clone();
+        RunConfig {
+            scenarios: self.scenario_names.clone(),
+            steps: self.steps,
+            seed: self.seed,
+            preset: self.preset.clone(),
+            init_from: self.init_from.clone(),
+            channels: crate::env::channels(&features),
+            features,
+            train: self.config.clone(),
+        }
+    }
+}
+
 /// One finished episode, as `metrics.csv` has it.
 #[derive(Debug, Clone, Serialize)]
 pub struct EpisodeRecord {
@@ -49,6 +67,8 @@ pub struct EpisodeRecord {
     pub reward: f32,
     pub outcome: &'static str,
     pub length: u32,
+    /// The player's units at the episode's start (reward scales with it).
+    pub units: u32,
     pub epsilon: f64,
     /// Mean loss of the learning batches since the previous episode ended (empty before
     /// learning starts).
@@ -74,6 +94,8 @@ struct EpisodeTally {
 
 struct Lane {
     scenario: usize,
+    /// The player's units when the current episode started.
+    units: u32,
     observation: Arc<Observation>,
     state: Arc<SparseState>,
     tally: EpisodeTally,
@@ -165,6 +187,7 @@ impl Trainer {
             .zip(lane_scenarios)
             .map(|(first, scenario)| Lane {
                 scenario,
+                units: first.observation.own_units,
                 state: Arc::new(SparseState::from_compact(
                     &first.observation.compact(&input.features),
                 )),
@@ -174,7 +197,7 @@ impl Trainer {
             .collect();
         let memory = ReplayMemory::new(config.replay.capacity, config.replay.priorities());
         let metrics = match &options.out {
-            Some(dir) => Some(Self::prepare_run_dir(dir, &options, channels, &input)?),
+            Some(dir) => Some(Self::prepare_run_dir(dir, &options)?),
             None => None,
         };
         Ok(Self {
@@ -204,20 +227,9 @@ impl Trainer {
     fn prepare_run_dir(
         dir: &std::path::Path,
         options: &TrainOptions,
-        channels: usize,
-        input: &InputSpec,
     ) -> anyhow::Result<csv::Writer<std::fs::File>> {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        let run = RunConfig {
-            scenarios: options.scenario_names.clone(),
-            steps: options.steps,
-            seed: options.seed,
-            preset: options.preset.clone(),
-            init_from: options.init_from.clone(),
-            channels,
-            features: input.features.clone(),
-            train: options.config.clone(),
-        };
+        let run = options.run_config();
         run::write_atomic(&dir.join(CONFIG_FILE), toml::to_string(&run)?.as_bytes())?;
         let path = dir.join(METRICS_FILE);
         Ok(csv::Writer::from_path(&path)
@@ -335,6 +347,7 @@ impl Trainer {
             reward: tally.reward,
             outcome: outcome_name(outcome),
             length: tally.length,
+            units: self.lanes[i].units,
             epsilon,
             mean_loss: (loss_n > 0).then(|| (loss_sum / loss_n as f64) as f32),
             mean_q: (tally.q_steps > 0).then(|| (tally.q_sum / tally.q_steps as f64) as f32),
@@ -357,6 +370,7 @@ impl Trainer {
         self.lanes[i].state = Arc::new(SparseState::from_compact(
             &first.observation.compact(&self.input.features),
         ));
+        self.lanes[i].units = first.observation.own_units;
         self.lanes[i].observation = first.observation;
         record
     }

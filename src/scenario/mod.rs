@@ -6,7 +6,7 @@ mod unit_types;
 
 pub use scenario::{
     Army, Count, FeatureConfig, RewardConfig, RewardFormula, SHIPPED_SCENARIOS, Scenario,
-    SpawnConfig, resolve_scenario,
+    SpawnConfig, expand_all, resolve_scenario,
 };
 pub use source::AssetError;
 pub use unit_types::{Attribute, Attributes, SHIPPED_UNIT_TYPES, UnitType, UnitTypes, WeaponStats};

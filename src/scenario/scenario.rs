@@ -403,3 +403,22 @@ pub fn resolve_scenario(arg: &str, unit_types: &UnitTypes) -> Result<Scenario, A
         }),
     }
 }
+
+/// Scenario arguments with `all` replaced by the 16 fixed-size shipped scenarios (every
+/// shipped one but the mixed-size `4-32m`).
+pub fn expand_all(args: &[String]) -> Vec<String> {
+    let mut out = Vec::new();
+    for arg in args {
+        if arg == "all" {
+            out.extend(
+                SHIPPED_SCENARIOS
+                    .iter()
+                    .filter(|(name, _)| *name != "4-32m")
+                    .map(|(name, _)| name.to_string()),
+            );
+        } else {
+            out.push(arg.clone());
+        }
+    }
+    out
+}

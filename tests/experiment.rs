@@ -1,0 +1,365 @@
+//! Experiments end to end through the binary: a tiny experiment with two replicates, a
+//! two-stage curriculum chosen by `best_on_next` and an evaluation on two scenarios.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const EXPERIMENT: &str = r#"
+name = "tiny"
+description = "A smoke experiment for the tests."
+preset = "tiny"
+seed = 3
+
+[[run]]
+name = "runs-4m"
+scenarios = ["4m"]
+steps = 300
+replicates = 2
+config = { envs = 4, eval_episodes = 4, checkpoint_every = 200, learning = { learning_starts = 100 } }
+
+[[curriculum]]
+name = "grow"
+select = "best_on_next"
+replicates = 2
+selection_episodes = 4
+config = { envs = 4, eval_episodes = 4, checkpoint_every = 200, learning = { learning_starts = 100 } }
+
+[[curriculum.stage]]
+scenarios = ["4m"]
+steps = 200
+
+[[curriculum.stage]]
+scenarios = ["8m"]
+steps = 200
+epsilon_start = 0.5
+
+[[evaluation]]
+name = "both"
+scenarios = ["4m", "8m"]
+episodes = 4
+players = ["na", "ra"]
+"#;
+
+fn tempdir(name: &str) -> PathBuf {
+    let dir =
+        std::env::temp_dir().join(format!("skirmish-experiment-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn skirmish(args: &[&str]) -> (bool, String, String) {
+    let output = Command::new(env!("CARGO_BIN_EXE_skirmish"))
+        .args(args)
+        .env("RAYON_NUM_THREADS", "2")
+        .output()
+        .expect("the binary runs");
+    (
+        output.status.success(),
+        String::from_utf8_lossy(&output.stdout).into_owned(),
+        String::from_utf8_lossy(&output.stderr).into_owned(),
+    )
+}
+
+/// Every file under `dir` (relative path, contents), in a stable order.
+fn files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for entry in std::fs::read_dir(&d).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                stack.push(path);
+            } else {
+                out.push((
+                    path.strip_prefix(dir).unwrap().to_path_buf(),
+                    std::fs::read(&path).unwrap(),
+                ));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+fn csv_rows(path: &Path) -> Vec<Vec<String>> {
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .from_path(path)
+        .unwrap();
+    reader
+        .records()
+        .map(|r| r.unwrap().iter().map(str::to_string).collect())
+        .collect()
+}
+
+#[test]
+fn tiny_experiment_runs_resumes_and_emits_equivalent_jobs() {
+    let root = tempdir("e2e");
+    let file = root.join("tiny.toml");
+    std::fs::write(&file, EXPERIMENT).unwrap();
+    let direct = root.join("direct");
+    let (file_arg, direct_arg) = (file.to_str().unwrap(), direct.to_str().unwrap());
+
+    let (ok, stdout, stderr) = skirmish(&[
+        "experiment",
+        file_arg,
+        "--out",
+        direct_arg,
+        "--jobs",
+        "2",
+        "--device",
+        "cpu",
+    ]);
+    assert!(ok, "experiment failed:\n{stdout}\n{stderr}");
+    // 2 runs + 2 first-stage + 1 selection + 2 second-stage trainings, 2 scripted + 4 model evaluations.
+    assert!(
+        stderr.contains("13 jobs ran, 0 were already done, 0 failed"),
+        "{stderr}"
+    );
+
+    let report = std::fs::read_to_string(direct.join("report.md")).unwrap();
+    assert!(report.contains("All 13 jobs are done."), "{report}");
+    for section in [
+        "## Training runs",
+        "## Curriculum selections",
+        "## Evaluation `both`",
+        "### Variants compared",
+        "## Training curves",
+    ] {
+        assert!(
+            report.contains(section),
+            "no {section} in the report:\n{report}"
+        );
+    }
+    // The score matrix: a row per replicate of each model group, then the scripted players.
+    let matrix = csv_rows(&direct.join("tables/both-replicates.csv"));
+    assert_eq!(matrix[0], ["model", "4m", "8m"]);
+    let models: Vec<&str> = matrix[1..].iter().map(|r| r[0].as_str()).collect();
+    assert_eq!(
+        models,
+        [
+            "runs-4m/seed3",
+            "runs-4m/seed4",
+            "grow/stage2-8m/seed3",
+            "grow/stage2-8m/seed4",
+            "*NA* (scripted)",
+            "*RA* (scripted)"
+        ]
+    );
+    for row in &matrix[1..] {
+        for cell in &row[1..] {
+            let score: f64 = cell
+                .parse()
+                .unwrap_or_else(|_| panic!("a score, not {cell:?}"));
+            assert!((0.0..=1.0).contains(&score));
+        }
+    }
+    let aggregate = csv_rows(&direct.join("tables/both-aggregate.csv"));
+    assert_eq!(
+        aggregate[0],
+        [
+            "group",
+            "replicates",
+            "4m mean",
+            "4m max",
+            "8m mean",
+            "8m max"
+        ]
+    );
+    assert_eq!(aggregate[1][..2], ["runs-4m".to_string(), "2".to_string()]);
+    assert_eq!(
+        aggregate[2][..2],
+        ["grow/stage2-8m".to_string(), "2".to_string()]
+    );
+    // Mean never above max.
+    for row in &aggregate[1..3] {
+        let v: Vec<f64> = row[2..].iter().map(|c| c.parse().unwrap()).collect();
+        assert!(v[0] <= v[1] && v[2] <= v[3], "{row:?}");
+    }
+
+    // best_on_next: both second-stage models start from the first-stage model that scored
+    // best on 8m, and the report and config say so.
+    let selection: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(direct.join("grow/stage1-4m/selection.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(selection["scenarios"], serde_json::json!(["8m"]));
+    let candidates = selection["candidates"].as_array().unwrap();
+    let best = candidates
+        .iter()
+        .max_by(|a, b| a[1].as_f64().unwrap().total_cmp(&b[1].as_f64().unwrap()))
+        .unwrap()[0]
+        .clone();
+    assert_eq!(
+        selection["chosen"],
+        serde_json::json!([best.clone(), best.clone()])
+    );
+    let stage2: toml::Table = toml::from_str(
+        &std::fs::read_to_string(direct.join("grow/stage2-8m/seed4/config.toml")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(stage2["init_from"].as_str(), best.as_str());
+    assert_eq!(
+        stage2["train"]["exploration"]["epsilon_start"].as_float(),
+        Some(0.5)
+    );
+
+    // Curves: PNG files, one reward and one action-function chart per group.
+    for group in ["runs-4m", "grow--stage1-4m", "grow--stage2-8m"] {
+        for kind in ["reward", "functions"] {
+            let png = std::fs::read(direct.join(format!("plots/{group}-{kind}.png"))).unwrap();
+            assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+            assert!(png.len() > 5_000, "{group}-{kind}.png is nearly empty");
+            assert!(report.contains(&format!("plots/{group}-{kind}.png")));
+        }
+    }
+
+    // Rerunning trains nothing and writes the identical report.
+    let before = files(&direct);
+    let (ok, _, stderr) = skirmish(&[
+        "experiment",
+        file_arg,
+        "--out",
+        direct_arg,
+        "--device",
+        "cpu",
+    ]);
+    assert!(ok, "{stderr}");
+    assert!(
+        stderr.contains("0 jobs ran, 13 were already done"),
+        "{stderr}"
+    );
+    let after = files(&direct);
+    let without_logs = |f: &Vec<(PathBuf, Vec<u8>)>| -> Vec<(PathBuf, Vec<u8>)> {
+        f.iter()
+            .filter(|(p, _)| !p.starts_with("logs"))
+            .cloned()
+            .collect()
+    };
+    assert_eq!(
+        without_logs(&before),
+        without_logs(&after),
+        "a rerun changed files"
+    );
+
+    // The emitted job lines, run in order by a plain shell loop, make the same folders.
+    let emitted = root.join("emitted");
+    let jobs_dir = root.join("jobs");
+    let (ok, _, stderr) = skirmish(&[
+        "experiment",
+        file_arg,
+        "--out",
+        emitted.to_str().unwrap(),
+        "--device",
+        "cpu",
+        "--emit-jobs",
+        jobs_dir.to_str().unwrap(),
+    ]);
+    assert!(ok, "{stderr}");
+    let lines = std::fs::read_to_string(jobs_dir.join("jobs.txt")).unwrap();
+    assert_eq!(lines.lines().count(), 13);
+    for script in ["slurm.sh", "parallel.sh", "wave-0.txt"] {
+        assert!(jobs_dir.join(script).exists(), "no {script}");
+    }
+    let bin_dir = Path::new(env!("CARGO_BIN_EXE_skirmish")).parent().unwrap();
+    let path = format!(
+        "{}:{}",
+        bin_dir.display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
+    let status = Command::new("bash")
+        .arg("-c")
+        .arg(format!(
+            "set -e; while read -r line; do eval \"$line\"; done < {}",
+            jobs_dir.join("jobs.txt").display()
+        ))
+        .env("PATH", path)
+        .env("RAYON_NUM_THREADS", "2")
+        .output()
+        .unwrap();
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let (ok, _, stderr) = skirmish(&[
+        "experiment",
+        file_arg,
+        "--out",
+        emitted.to_str().unwrap(),
+        "--device",
+        "cpu",
+        "--collect",
+    ]);
+    assert!(ok, "{stderr}");
+    // Same contents once the folder's own path is taken out; model files hold burn's
+    // random parameter ids, so they are compared by the scores they produce instead.
+    let relocate = |bytes: &[u8]| -> String {
+        String::from_utf8_lossy(bytes)
+            .replace(direct_arg, "OUT")
+            .replace(emitted.to_str().unwrap(), "OUT")
+    };
+    let comparable = |dir: &Path| -> Vec<(PathBuf, String)> {
+        files(dir)
+            .into_iter()
+            .filter(|(p, _)| !p.starts_with("logs") && p.extension().is_none_or(|e| e != "bpk"))
+            .map(|(p, b)| (p, relocate(&b)))
+            .collect()
+    };
+    let (a, b) = (comparable(&direct), comparable(&emitted));
+    assert_eq!(
+        a.iter().map(|f| &f.0).collect::<Vec<_>>(),
+        b.iter().map(|f| &f.0).collect::<Vec<_>>()
+    );
+    for ((path, x), (_, y)) in a.iter().zip(&b) {
+        assert_eq!(
+            x,
+            y,
+            "{} differs between the direct and the emitted run",
+            path.display()
+        );
+    }
+}
+
+#[test]
+fn malformed_experiment_files_name_file_line_and_field() {
+    let root = tempdir("malformed");
+    let cases = [
+        (
+            "name = \"x\"\n\n[[run]]\nname = \"a\"\nscenarios = [\"8m\"]\nsteps = \"many\"\n",
+            ":6:",
+            "steps",
+        ),
+        (
+            "name = \"x\"\n[[run]]\nname = \"a\"\nscenarios = [\"8m\"]\nsteps = 10\n[[evaluation]]\nname = \"e\"\nmodels = [\"b\"]\nscenarios = [\"8m\"]\n",
+            ":8:",
+            "models",
+        ),
+        (
+            "name = \"x\"\n[[run]]\nname = \"a\"\nscenarios = [\"8m\"]\nsteps = 10\nconfig = { learning = { learnig_rate = 1 } }\n",
+            ":6:",
+            "config.learning.learnig_rate",
+        ),
+        (
+            "name = \"x\"\n[[curriculum]]\nname = \"c\"\nselect = \"best_of_all\"\n",
+            ":4:",
+            "select",
+        ),
+    ];
+    for (i, (text, line, field)) in cases.iter().enumerate() {
+        let file = root.join(format!("bad{i}.toml"));
+        std::fs::write(&file, text).unwrap();
+        let (ok, _, stderr) = skirmish(&[
+            "experiment",
+            file.to_str().unwrap(),
+            "--emit-jobs",
+            root.join("jobs").to_str().unwrap(),
+        ]);
+        assert!(!ok);
+        assert!(
+            stderr.contains(&format!("bad{i}.toml{line}")) && stderr.contains(field),
+            "case {i}: {stderr}"
+        );
+    }
+}
