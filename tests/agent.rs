@@ -617,7 +617,7 @@ fn a_seeded_run_writes_its_directory_and_repeats_exactly() {
     }
     let metrics = std::fs::read_to_string(a.join(run::METRICS_FILE)).unwrap();
     assert!(metrics.starts_with(
-        "env_step,episode,scenario,reward,outcome,length,epsilon,mean_loss,mean_q,no_op,select_rect,select_army,attack_screen,move_screen\n"
+        "env_step,episode,scenario,reward,outcome,length,units,epsilon,mean_loss,mean_q,no_op,select_rect,select_army,attack_screen,move_screen\n"
     ));
     assert_eq!(metrics.lines().count() as u64, trainer.episodes() + 1);
     let last = metrics.lines().last().unwrap();
