@@ -1,5 +1,6 @@
 //! Evaluation: players on scenarios, N episodes each, as a score table.
 
+use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use indicatif::ProgressBar;
@@ -7,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::env::{ActionError, Env, VecEnv, env_seed};
 use crate::players::Player;
+use crate::recording::{Recorder, ScenarioSource};
 use crate::scenario::Scenario;
 use crate::sim::Outcome;
 
@@ -40,19 +42,74 @@ pub fn evaluate(
     threads: usize,
     progress: &ProgressBar,
 ) -> Result<EvalRow, ActionError> {
+    evaluate_recorded(
+        scenario,
+        player_name,
+        make_player,
+        episodes,
+        seed,
+        threads,
+        progress,
+        None,
+    )
+    .map_err(|e| match e {
+        EvalError::Action(e) => e,
+        EvalError::Record(e) => unreachable!("nothing is recorded: {e}"),
+    })
+}
+
+/// Where [`evaluate_recorded`] writes its recordings: one file per lane,
+/// `DIR/<scenario>-<player>-lane<NN>.json`, holding that lane's episodes in order.
+pub struct RecordTo<'a> {
+    pub dir: &'a Path,
+    pub source: &'a ScenarioSource,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    #[error(transparent)]
+    Action(#[from] ActionError),
+    #[error("{0:#}")]
+    Record(anyhow::Error),
+}
+
+/// [`evaluate`], recording every episode when `record` is given (the results are the same).
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate_recorded(
+    scenario: &Scenario,
+    player_name: &str,
+    make_player: &(dyn Fn(u64) -> Box<dyn Player> + Sync),
+    episodes: u32,
+    seed: u64,
+    threads: usize,
+    progress: &ProgressBar,
+    record: Option<&RecordTo>,
+) -> Result<EvalRow, EvalError> {
     let lanes = LANES.min(episodes as usize).max(1);
     let mut envs = VecEnv::new(scenario, lanes, seed, threads);
     let agent_steps = AtomicU64::new(0);
     let counts = envs.run(|lane, env| {
         let mut player = make_player(env_seed(seed ^ PLAYER_SALT, lane as u64));
         let mine = (episodes as usize).saturating_sub(lane).div_ceil(lanes);
+        let mut recorder = record.map(|r| {
+            Recorder::new(r.source, scenario, env_seed(seed, lane as u64), player_name)
+        });
         let mut counts = [0u32; 3];
         for _ in 0..mine {
-            let outcome = play_episode(env, player.as_mut(), &agent_steps)?;
+            let outcome =
+                play_episode_recorded(env, player.as_mut(), &agent_steps, recorder.as_mut())?;
             counts[outcome as usize] += 1;
             progress.inc(1);
         }
-        Ok::<_, ActionError>(counts)
+        if let (Some(recorder), Some(to)) = (recorder, record) {
+            let file = to.dir.join(format!(
+                "{}-{}-lane{lane:02}.json",
+                file_safe(&scenario.name),
+                file_safe(player_name)
+            ));
+            recorder.save(&file).map_err(EvalError::Record)?;
+        }
+        Ok::<_, EvalError>(counts)
     });
     let mut total = [0u32; 3];
     for c in counts {
@@ -77,15 +134,46 @@ pub fn play_episode(
     player: &mut dyn Player,
     agent_steps: &AtomicU64,
 ) -> Result<Outcome, ActionError> {
+    play_episode_recorded(env, player, agent_steps, None)
+}
+
+/// [`play_episode`], adding the episode to `recorder` when given.
+pub fn play_episode_recorded(
+    env: &mut Env,
+    player: &mut dyn Player,
+    agent_steps: &AtomicU64,
+    mut recorder: Option<&mut Recorder>,
+) -> Result<Outcome, ActionError> {
     let mut step = env.reset();
     loop {
         let action = player.act(&step.observation);
         step = env.step(&action)?;
+        if let Some(r) = recorder.as_deref_mut() {
+            r.step(&action, step.reward);
+        }
         agent_steps.fetch_add(1, Ordering::Relaxed);
         if let Some(outcome) = step.outcome {
+            if let Some(r) = recorder {
+                r.finish(env, outcome);
+            }
             return Ok(outcome);
         }
     }
+}
+
+/// A name made safe for a file name (a model's run directory, say).
+pub fn file_safe(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect::<String>()
+        .trim_matches(['_', '.'])
+        .to_string()
 }
 
 /// The score table as Markdown.

@@ -8,11 +8,16 @@
 //! - [`players`]: the `Player` trait and the scripted baselines.
 //! - [`eval`]: score tables of players on scenarios.
 //! - [`bench`]: simulation and environment benchmarks.
+//! - [`recording`]: episode files that replay bit-exactly.
+//! - `viewer` (feature `viewer`): the windowed viewer (`watch`, `replay`).
 
 pub mod agent;
 pub mod bench;
 pub mod env;
 pub mod eval;
 pub mod players;
+pub mod recording;
 pub mod scenario;
 pub mod sim;
+#[cfg(feature = "viewer")]
+pub mod viewer;

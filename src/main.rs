@@ -6,6 +6,7 @@ use clap::{Args, Parser, Subcommand};
 
 use skirmish::agent::{DeviceChoice, Model, TrainConfig, TrainOptions, Trainer, device};
 use skirmish::players::Scripted;
+use skirmish::recording::{Recording, ScenarioSource};
 use skirmish::scenario::{SHIPPED_SCENARIOS, Scenario, UnitTypes, resolve_scenario};
 use skirmish::sim::{EpisodeStatus, Outcome, Simulation};
 
@@ -31,6 +32,61 @@ enum Command {
     /// Benchmarks.
     #[command(subcommand)]
     Bench(BenchCommand),
+    /// Open a window and watch a scripted player or a trained model play, episode after episode.
+    Watch(WatchArgs),
+    /// Play a recorded episode file back in the window, bit-exactly.
+    Replay(ReplayArgs),
+}
+
+#[derive(Args)]
+struct WatchArgs {
+    /// Scenario file (hot-reloaded when saved) or shipped name.
+    #[arg(long, default_value = "8m")]
+    scenario: String,
+    /// Scripted player: na, r, ra, awn.
+    #[arg(long, value_enum, required_unless_present = "model", conflicts_with = "model")]
+    player: Option<Scripted>,
+    /// A trained model's run directory (greedy; inference on the CPU).
+    #[arg(long)]
+    model: Option<PathBuf>,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// 1, 2, 4, 8, 16 (times real time, 22.4 game loops/s) or max (as fast as possible).
+    #[arg(long, default_value = "1")]
+    speed: String,
+    /// Write the episodes to this recording file (rewritten after every episode).
+    #[arg(long)]
+    record: Option<PathBuf>,
+    #[arg(long)]
+    paused: bool,
+    /// Quit after this many seconds and print the frame and game-loop rates.
+    #[arg(long)]
+    max_seconds: Option<f64>,
+    /// Quit after this many episodes and print the frame and game-loop rates.
+    #[arg(long)]
+    episodes: Option<u32>,
+    /// Instead of opening a window: render offscreen after --screenshot-after agent steps
+    /// and write the picture (PNG) here.
+    #[arg(long)]
+    screenshot: Option<PathBuf>,
+    #[arg(long, default_value_t = 10)]
+    screenshot_after: u32,
+}
+
+#[derive(Args)]
+struct ReplayArgs {
+    /// A recording written by `watch --record` or `eval --record-dir`.
+    file: PathBuf,
+    #[arg(long, default_value = "1")]
+    speed: String,
+    #[arg(long)]
+    paused: bool,
+    /// Quit after this many seconds.
+    #[arg(long)]
+    max_seconds: Option<f64>,
+    /// Check the file headlessly and print the result, without opening a window.
+    #[arg(long)]
+    check: bool,
 }
 
 #[derive(Args)]
@@ -103,6 +159,10 @@ struct EvalArgs {
     /// Also write the table as CSV.
     #[arg(long)]
     csv: Option<PathBuf>,
+    /// Record every episode: one file per scenario, player and lane in this folder
+    /// (replay one with `skirmish replay FILE`).
+    #[arg(long)]
+    record_dir: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -238,7 +298,34 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Eval(args) => eval(&scenarios(&args.scenario)?, &args),
+        Command::Eval(args) => {
+            let mut sources = Vec::new();
+            for arg in &args.scenario {
+                if arg == "all" {
+                    for (name, _) in SHIPPED_SCENARIOS.iter().filter(|(n, _)| *n != "4-32m") {
+                        sources.push(ScenarioSource::load(name, &unit_types)?);
+                    }
+                } else {
+                    sources.push(ScenarioSource::load(arg, &unit_types)?);
+                }
+            }
+            eval(&sources, &args)
+        }
+        Command::Replay(args) if args.check => {
+            let recording = Recording::load(&args.file)?;
+            let verified = recording.verify(&args.file, &unit_types)?;
+            println!(
+                "{}: {} episode(s) of {} (seed {}, {}) replay exactly as recorded",
+                args.file.display(),
+                verified.episodes.len(),
+                recording.scenario_name,
+                recording.seed,
+                recording.player
+            );
+            Ok(())
+        }
+        Command::Watch(args) => watch(args, unit_types),
+        Command::Replay(args) => replay(args, unit_types),
         Command::Bench(BenchCommand::Env(args)) => {
             args.check()?;
             let report =
@@ -375,8 +462,12 @@ fn train(scenarios: Vec<Scenario>, args: &TrainArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn eval(scenarios: &[Scenario], args: &EvalArgs) -> anyhow::Result<()> {
+fn eval(sources: &[ScenarioSource], args: &EvalArgs) -> anyhow::Result<()> {
     anyhow::ensure!(args.episodes >= 1, "--episodes must be at least 1");
+    if let Some(dir) = &args.record_dir {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create {}", dir.display()))?;
+    }
     let threads = threads(args.threads)?;
     let models = if args.model.is_empty() {
         Vec::new()
@@ -389,7 +480,7 @@ fn eval(scenarios: &[Scenario], args: &EvalArgs) -> anyhow::Result<()> {
             .collect::<anyhow::Result<Vec<_>>>()?
     };
     let total =
-        scenarios.len() as u64 * (args.player.len() + models.len()) as u64 * args.episodes as u64;
+        sources.len() as u64 * (args.player.len() + models.len()) as u64 * args.episodes as u64;
     let progress = indicatif::ProgressBar::new(total).with_style(
         indicatif::ProgressStyle::with_template(
             "{bar:40} {pos}/{len} episodes  {per_sec}  eta {eta}  {msg}",
@@ -398,10 +489,15 @@ fn eval(scenarios: &[Scenario], args: &EvalArgs) -> anyhow::Result<()> {
     );
     let start = std::time::Instant::now();
     let mut rows = Vec::new();
-    for scenario in scenarios {
+    for source in sources {
+        let scenario = &source.scenario;
+        let record = args
+            .record_dir
+            .as_deref()
+            .map(|dir| skirmish::eval::RecordTo { dir, source });
         for &player in &args.player {
             progress.set_message(format!("{} {}", scenario.name, player.name()));
-            let row = skirmish::eval::evaluate(
+            let row = skirmish::eval::evaluate_recorded(
                 scenario,
                 player.name(),
                 &|seed| player.player(seed),
@@ -409,6 +505,7 @@ fn eval(scenarios: &[Scenario], args: &EvalArgs) -> anyhow::Result<()> {
                 args.seed,
                 threads,
                 &progress,
+                record.as_ref(),
             )?;
             rows.push(row);
         }
@@ -416,18 +513,30 @@ fn eval(scenarios: &[Scenario], args: &EvalArgs) -> anyhow::Result<()> {
             let name = dir.display().to_string();
             progress.set_message(format!("{} {name}", scenario.name));
             let adapted = model.adapt(scenario)?;
-            let row = skirmish::agent::evaluate_policy(
-                &model.policy(&adapted),
+            let policy = model.policy(&adapted);
+            let make = |player_seed: u64| -> Box<dyn skirmish::players::Player> {
+                Box::new(skirmish::agent::policy::DqnPlayer::new(
+                    name.clone(),
+                    policy.clone(),
+                    args.epsilon,
+                    player_seed,
+                ))
+            };
+            let row = skirmish::eval::evaluate_recorded(
                 &adapted,
                 &name,
+                &make,
                 args.episodes,
                 args.seed,
-                args.epsilon,
                 threads,
+                &progress,
+                record.as_ref(),
             )?;
-            progress.inc(args.episodes as u64);
             rows.push(row);
         }
+    }
+    if let Some(dir) = &args.record_dir {
+        eprintln!("recordings in {}", dir.display());
     }
     progress.finish_and_clear();
     print!("{}", skirmish::eval::markdown(&rows));
@@ -475,4 +584,89 @@ fn simulate(scenario: Scenario, episodes: u32, seed: u64) -> anyhow::Result<()> 
         loops as f64 / episodes as f64
     );
     Ok(())
+}
+
+#[cfg(feature = "viewer")]
+fn watch(args: WatchArgs, unit_types: UnitTypes) -> anyhow::Result<()> {
+    use skirmish::viewer::{Agent, Driver, DriverConfig};
+    let source = ScenarioSource::load(&args.scenario, &unit_types)?;
+    let agent = match (&args.model, args.player) {
+        (Some(dir), _) => {
+            // bevy renders through wgpu 29 and burn's wgpu is 30: they cannot share the GPU,
+            // so the policy runs on burn's CPU backend.
+            let model = Model::load(dir, &burn::tensor::Device::flex())?;
+            Agent::model(dir.display().to_string(), model, &source.scenario)?
+        }
+        (None, Some(player)) => Agent::Scripted(player.player(args.seed)),
+        (None, None) => anyhow::bail!("give --player or --model"),
+    };
+    let hot_reload = source.file().is_some();
+    let mut config = DriverConfig::new(source, agent);
+    config.unit_types = unit_types;
+    config.seed = args.seed;
+    config.speed = args.speed.parse().map_err(anyhow::Error::msg)?;
+    config.paused = args.paused;
+    config.record = args.record;
+    config.hot_reload = hot_reload;
+    config.max_seconds = args.max_seconds;
+    config.max_episodes = args.episodes;
+    if let Some(path) = &args.screenshot {
+        config.paused = true;
+        config.record = None;
+        let mut view = skirmish::viewer::Offscreen::new(Driver::new(config)?);
+        view.driver().show_next_frame();
+        for _ in 0..args.screenshot_after {
+            view.driver().play_step();
+        }
+        let image = view.capture()?;
+        skirmish::viewer::save_png(&image, path)?;
+        println!(
+            "{} after {} agent steps: {}",
+            view.driver().title(),
+            args.screenshot_after,
+            path.display()
+        );
+        return Ok(());
+    }
+    skirmish::viewer::run_window(Driver::new(config)?)
+}
+
+#[cfg(feature = "viewer")]
+fn replay(args: ReplayArgs, unit_types: UnitTypes) -> anyhow::Result<()> {
+    use skirmish::viewer::driver::ReplayInfo;
+    use skirmish::viewer::{Agent, Driver, DriverConfig};
+    let recording = Recording::load(&args.file)?;
+    // Refuse a mismatched or tampered file before any window opens.
+    let verified = recording.verify(&args.file, &unit_types)?;
+    eprintln!(
+        "{}: {} episode(s) of {} verified; opening the window",
+        args.file.display(),
+        verified.episodes.len(),
+        recording.scenario_name
+    );
+    let mut source = ScenarioSource::load(&recording.scenario, &unit_types)?;
+    source.scenario = verified.scenario.clone();
+    let mut config = DriverConfig::new(source, Agent::Replay(verified.actions));
+    config.unit_types = unit_types;
+    config.seed = recording.seed;
+    config.speed = args.speed.parse().map_err(anyhow::Error::msg)?;
+    config.paused = args.paused;
+    config.max_seconds = args.max_seconds;
+    config.replay = Some(ReplayInfo {
+        file: args.file.clone(),
+        expected: verified.episodes,
+    });
+    skirmish::viewer::run_window(Driver::new(config)?)
+}
+
+#[cfg(not(feature = "viewer"))]
+fn watch(_: WatchArgs, _: UnitTypes) -> anyhow::Result<()> {
+    anyhow::bail!("this build has no viewer: build with the default features (`cargo build --release`)")
+}
+
+#[cfg(not(feature = "viewer"))]
+fn replay(_: ReplayArgs, _: UnitTypes) -> anyhow::Result<()> {
+    anyhow::bail!(
+        "this build has no viewer: build with the default features, or check the file headlessly with `skirmish replay --check FILE`"
+    )
 }

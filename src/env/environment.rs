@@ -193,13 +193,22 @@ impl Env {
     /// it starts the next episode instead (and returns its `First` step). An invalid
     /// action is rejected and changes nothing.
     pub fn step(&mut self, action: &Action) -> Result<TimeStep, ActionError> {
+        self.step_observed(action, &mut |_: &mut Simulation| {})
+    }
+
+    /// [`step`](Self::step), calling `after_loop` after each of the step's game loops.
+    pub fn step_observed(
+        &mut self,
+        action: &Action,
+        after_loop: &mut dyn FnMut(&mut Simulation),
+    ) -> Result<TimeStep, ActionError> {
         if self.episode_over {
             return Ok(self.reset());
         }
         self.validate(action)?;
         self.apply(action);
         self.fresh = false;
-        let status = self.sim.advance(self.step_mul);
+        let status = self.sim.advance_observed(self.step_mul, after_loop);
         self.observe();
         let value = self.scale.army_value(&self.observation.units);
         let mut reward = value - self.value;

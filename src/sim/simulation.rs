@@ -120,11 +120,22 @@ impl Simulation {
     /// Runs up to `loops` game loops, stopping early when the episode ends. Called on a
     /// finished episode, it first starts the next one (automatic reset).
     pub fn advance(&mut self, loops: u32) -> EpisodeStatus {
+        self.advance_observed(loops, &mut |_: &mut Simulation| {})
+    }
+
+    /// [`advance`](Self::advance), calling `after_loop` after every game loop (the viewer
+    /// reads each loop's units and [`HitLog`](super::HitLog) this way).
+    pub fn advance_observed(
+        &mut self,
+        loops: u32,
+        after_loop: &mut dyn FnMut(&mut Simulation),
+    ) -> EpisodeStatus {
         if self.status() != EpisodeStatus::Running {
             self.reset();
         }
         for _ in 0..loops {
             run_game_loop(&mut self.world);
+            after_loop(self);
             if self.status() != EpisodeStatus::Running {
                 break;
             }

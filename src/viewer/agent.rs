@@ -1,0 +1,114 @@
+//! Who plays in the viewer: a scripted player, a trained model (greedy, with its Q values
+//! kept for display), or a recording's actions.
+
+use anyhow::Context;
+
+use crate::agent::action::{COMPONENTS, available_bits};
+use crate::agent::policy::Policy;
+use crate::agent::run::Model;
+use crate::env::{Action, Observation, SparseState};
+use crate::players::Player;
+use crate::scenario::Scenario;
+
+pub enum Agent {
+    Scripted(Box<dyn Player>),
+    Model {
+        name: String,
+        model: Box<Model>,
+        policy: Policy,
+    },
+    /// Per episode, the recorded actions.
+    Replay(Vec<Vec<Action>>),
+}
+
+/// One decision, with what the model thought of it.
+#[derive(Debug, Clone)]
+pub struct Decision {
+    pub action: Action,
+    /// The network's Q values (function, screen, screen2) for the observation.
+    pub q: Option<[Vec<f32>; COMPONENTS]>,
+}
+
+impl Agent {
+    pub fn model(name: String, model: Model, scenario: &Scenario) -> anyhow::Result<Self> {
+        let adapted = model.adapt(scenario)?;
+        let policy = model.policy(&adapted);
+        Ok(Agent::Model {
+            name,
+            model: Box::new(model),
+            policy,
+        })
+    }
+
+    pub fn name(&self) -> String {
+        match self {
+            Agent::Scripted(p) => p.name().to_string(),
+            Agent::Model { name, .. } => name.clone(),
+            Agent::Replay(_) => "replay".to_string(),
+        }
+    }
+
+    /// The scenario as this agent plays it (a model at its network's screen size); a new
+    /// scenario (hot reload) also rebuilds the model's policy for its features.
+    pub fn adapt(&mut self, scenario: &Scenario) -> anyhow::Result<Scenario> {
+        match self {
+            Agent::Model { model, policy, .. } => {
+                let adapted = model.adapt(scenario)?;
+                *policy = model.policy(&adapted);
+                Ok(adapted)
+            }
+            _ => Ok(scenario.clone()),
+        }
+    }
+
+    /// The action for step `step` of episode `episode` (both 0-based, counted within the
+    /// recording), given the observation.
+    pub fn decide(
+        &mut self,
+        obs: &Observation,
+        episode: usize,
+        step: usize,
+    ) -> anyhow::Result<Decision> {
+        match self {
+            Agent::Scripted(player) => Ok(Decision {
+                action: player.act(obs),
+                q: None,
+            }),
+            Agent::Model { policy, .. } => {
+                let spec = &policy.input;
+                anyhow::ensure!(
+                    obs.size == spec.size,
+                    "the model takes a {0}x{0} screen, the observation is {1}x{1}",
+                    spec.size,
+                    obs.size
+                );
+                let state = SparseState::from_compact(&obs.compact(&spec.features));
+                let q = policy
+                    .q_values(&[&state])
+                    .pop()
+                    .context("one row of Q values")?;
+                let decision = Policy::greedy(&q, available_bits(&obs.available_actions));
+                Ok(Decision {
+                    action: decision.action.to_action(spec.size),
+                    q: Some(q),
+                })
+            }
+            Agent::Replay(episodes) => {
+                let action = episodes
+                    .get(episode)
+                    .and_then(|e| e.get(step))
+                    .with_context(|| {
+                        format!(
+                            "the recording has no step {} in episode {}",
+                            step + 1,
+                            episode + 1
+                        )
+                    })?;
+                Ok(Decision {
+                    action: *action,
+                    q: None,
+                })
+            }
+        }
+    }
+}
