@@ -91,9 +91,8 @@ pub fn evaluate_recorded(
     let counts = envs.run(|lane, env| {
         let mut player = make_player(env_seed(seed ^ PLAYER_SALT, lane as u64));
         let mine = (episodes as usize).saturating_sub(lane).div_ceil(lanes);
-        let mut recorder = record.map(|r| {
-            Recorder::new(r.source, scenario, env_seed(seed, lane as u64), player_name)
-        });
+        let mut recorder = record
+            .map(|r| Recorder::new(r.source, scenario, env_seed(seed, lane as u64), player_name));
         let mut counts = [0u32; 3];
         for _ in 0..mine {
             let outcome =

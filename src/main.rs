@@ -44,7 +44,12 @@ struct WatchArgs {
     #[arg(long, default_value = "8m")]
     scenario: String,
     /// Scripted player: na, r, ra, awn.
-    #[arg(long, value_enum, required_unless_present = "model", conflicts_with = "model")]
+    #[arg(
+        long,
+        value_enum,
+        required_unless_present = "model",
+        conflicts_with = "model"
+    )]
     player: Option<Scripted>,
     /// A trained model's run directory (greedy; inference on the CPU).
     #[arg(long)]
@@ -465,8 +470,7 @@ fn train(scenarios: Vec<Scenario>, args: &TrainArgs) -> anyhow::Result<()> {
 fn eval(sources: &[ScenarioSource], args: &EvalArgs) -> anyhow::Result<()> {
     anyhow::ensure!(args.episodes >= 1, "--episodes must be at least 1");
     if let Some(dir) = &args.record_dir {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("cannot create {}", dir.display()))?;
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
     let threads = threads(args.threads)?;
     let models = if args.model.is_empty() {
@@ -661,7 +665,9 @@ fn replay(args: ReplayArgs, unit_types: UnitTypes) -> anyhow::Result<()> {
 
 #[cfg(not(feature = "viewer"))]
 fn watch(_: WatchArgs, _: UnitTypes) -> anyhow::Result<()> {
-    anyhow::bail!("this build has no viewer: build with the default features (`cargo build --release`)")
+    anyhow::bail!(
+        "this build has no viewer: build with the default features (`cargo build --release`)"
+    )
 }
 
 #[cfg(not(feature = "viewer"))]

@@ -287,7 +287,9 @@ impl Recording {
                 .actions
                 .iter()
                 .enumerate()
-                .map(|(i, a)| decode_action(a).map_err(|m| format!("episode {} step {}: {m}", e + 1, i + 1)))
+                .map(|(i, a)| {
+                    decode_action(a).map_err(|m| format!("episode {} step {}: {m}", e + 1, i + 1))
+                })
                 .collect::<Result<Vec<_>, _>>()
                 .map_err(|m| anyhow::anyhow!("{name}: {m}"))?;
             actions.push(decoded);

@@ -13,7 +13,8 @@ use skirmish::recording::{Recorder, Recording, ScenarioSource, decode_action, en
 use skirmish::scenario::UnitTypes;
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("skirmish-recording-{name}-{}", std::process::id()));
+    let dir =
+        std::env::temp_dir().join(format!("skirmish-recording-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
@@ -21,13 +22,24 @@ fn temp_dir(name: &str) -> PathBuf {
 
 /// Plays `episodes` episodes of RA on one env, recording them; returns the file and the
 /// final units of each episode.
-fn record(source: &ScenarioSource, seed: u64, episodes: usize, path: &Path) -> Vec<Vec<skirmish::sim::UnitState>> {
+fn record(
+    source: &ScenarioSource,
+    seed: u64,
+    episodes: usize,
+    path: &Path,
+) -> Vec<Vec<skirmish::sim::UnitState>> {
     let mut env = Env::new(source.scenario.clone(), seed);
     let mut player = Scripted::Ra.player(7);
     let mut recorder = Recorder::new(source, &source.scenario, seed, "RA");
     let mut finals = Vec::new();
     for _ in 0..episodes {
-        play_episode_recorded(&mut env, player.as_mut(), &AtomicU64::new(0), Some(&mut recorder)).unwrap();
+        play_episode_recorded(
+            &mut env,
+            player.as_mut(),
+            &AtomicU64::new(0),
+            Some(&mut recorder),
+        )
+        .unwrap();
         finals.push(env.simulation().units());
     }
     recorder.save(path).unwrap();
@@ -54,7 +66,11 @@ fn record_then_replay_is_identical() {
             outcome = env.step(a).unwrap().outcome;
         }
         assert_eq!(outcome, Some(recording.episodes[e].outcome), "episode {e}");
-        assert_eq!(env.simulation().units(), finals[e], "final units of episode {e}");
+        assert_eq!(
+            env.simulation().units(),
+            finals[e],
+            "final units of episode {e}"
+        );
         assert_eq!(
             format!("{:016x}", env.simulation().state_hash()),
             recording.episodes[e].final_state
@@ -74,8 +90,16 @@ fn actions_round_trip() {
     ] {
         assert_eq!(decode_action(&encode_action(&a)).unwrap(), a);
     }
-    assert!(decode_action(&[12]).unwrap_err().contains("attack_screen takes 1"));
-    assert!(decode_action(&[99]).unwrap_err().contains("unknown function id 99"));
+    assert!(
+        decode_action(&[12])
+            .unwrap_err()
+            .contains("attack_screen takes 1")
+    );
+    assert!(
+        decode_action(&[99])
+            .unwrap_err()
+            .contains("unknown function id 99")
+    );
 }
 
 #[test]
@@ -95,15 +119,24 @@ fn tampered_files_are_refused() {
     let bad = dir.join("edited.json");
     std::fs::write(&bad, serde_json::to_string(&edited).unwrap()).unwrap();
     let err = format!("{:#}", Recording::load(&bad).unwrap_err());
-    assert!(err.contains("edited.json") && err.contains("checksum"), "{err}");
+    assert!(
+        err.contains("edited.json") && err.contains("checksum"),
+        "{err}"
+    );
 
     // A forged checksum: the replay itself gives the lie away.
     edited.seal();
     let forged = dir.join("forged.json");
     edited.save(&forged).unwrap();
     let loaded = Recording::load(&forged).unwrap();
-    let err = format!("{:#}", loaded.verify(&forged, &UnitTypes::shipped()).unwrap_err());
-    assert!(err.contains("forged.json") && err.contains("episode 1 replays to"), "{err}");
+    let err = format!(
+        "{:#}",
+        loaded.verify(&forged, &UnitTypes::shipped()).unwrap_err()
+    );
+    assert!(
+        err.contains("forged.json") && err.contains("episode 1 replays to"),
+        "{err}"
+    );
 
     // Actions changed (and sealed): the final state differs or the episode does not end.
     let mut moved = good.clone();
@@ -117,9 +150,15 @@ fn tampered_files_are_refused() {
     moved.save(&moved_path).unwrap();
     let err = format!(
         "{:#}",
-        Recording::load(&moved_path).unwrap().verify(&moved_path, &UnitTypes::shipped()).unwrap_err()
+        Recording::load(&moved_path)
+            .unwrap()
+            .verify(&moved_path, &UnitTypes::shipped())
+            .unwrap_err()
     );
-    assert!(err.contains("moved.json") && err.contains("refused: episode 1"), "{err}");
+    assert!(
+        err.contains("moved.json") && err.contains("refused: episode 1"),
+        "{err}"
+    );
 
     // Not a recording at all.
     let junk = dir.join("junk.json");
@@ -145,11 +184,24 @@ fn a_file_from_another_scenario_version_is_refused() {
     recording.verify(&path, &UnitTypes::shipped()).unwrap();
 
     // The scenario file is edited after recording.
-    std::fs::write(&scenario, text.replace("time_limit_s = 45", "time_limit_s = 46")).unwrap();
-    assert_ne!(std::fs::read_to_string(&scenario).unwrap(), text, "the edit applies");
-    let err = format!("{:#}", recording.verify(&path, &UnitTypes::shipped()).unwrap_err());
+    std::fs::write(
+        &scenario,
+        text.replace("time_limit_s = 45", "time_limit_s = 46"),
+    )
+    .unwrap();
+    assert_ne!(
+        std::fs::read_to_string(&scenario).unwrap(),
+        text,
+        "the edit applies"
+    );
+    let err = format!(
+        "{:#}",
+        recording.verify(&path, &UnitTypes::shipped()).unwrap_err()
+    );
     assert!(
-        err.contains("rec.json") && err.contains("different version") && err.contains("time_limit_s = 46"),
+        err.contains("rec.json")
+            && err.contains("different version")
+            && err.contains("time_limit_s = 46"),
         "{err}"
     );
 
@@ -172,13 +224,28 @@ fn eval_records_what_it_scores() {
     let progress = indicatif::ProgressBar::hidden();
     let make = |seed| Scripted::Ra.player(seed);
     let plain = evaluate(&source.scenario, "RA", &make, 4, 9, 2, &progress).unwrap();
-    let record = RecordTo { dir: &dir, source: &source };
-    let recorded =
-        evaluate_recorded(&source.scenario, "RA", &make, 4, 9, 2, &progress, Some(&record)).unwrap();
+    let record = RecordTo {
+        dir: &dir,
+        source: &source,
+    };
+    let recorded = evaluate_recorded(
+        &source.scenario,
+        "RA",
+        &make,
+        4,
+        9,
+        2,
+        &progress,
+        Some(&record),
+    )
+    .unwrap();
     assert_eq!(plain, recorded, "recording does not change the results");
 
     let mut counts = [0u32; 3];
-    let mut files: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
     files.sort();
     assert_eq!(files.len(), 4, "one file per lane: {files:?}");
     for file in &files {

@@ -20,7 +20,9 @@ use skirmish::viewer::{Agent, Driver, DriverConfig, Offscreen, save_png};
 
 fn close(got: Color, want: Color) -> bool {
     let (g, w) = (got.to_srgba(), want.to_srgba());
-    (g.red - w.red).abs() < 0.04 && (g.green - w.green).abs() < 0.04 && (g.blue - w.blue).abs() < 0.04
+    (g.red - w.red).abs() < 0.04
+        && (g.green - w.green).abs() < 0.04
+        && (g.blue - w.blue).abs() < 0.04
 }
 
 fn pixel(image: &Image, at: Vec2) -> Color {
@@ -35,14 +37,21 @@ fn health_pixels(image: &Image, driver: &Driver, unit: &UnitState) -> u32 {
     let (left, width) = health_bar(centre, unit.radius * layout.scale());
     let y = left.y + BAR_HEIGHT / 2.0;
     (0..width.ceil() as i32 + 4)
-        .filter(|dx| close(pixel(image, Vec2::new(left.x - 2.0 + *dx as f32 + 0.5, y)), palette::HEALTH))
+        .filter(|dx| {
+            close(
+                pixel(image, Vec2::new(left.x - 2.0 + *dx as f32 + 0.5, y)),
+                palette::HEALTH,
+            )
+        })
         .count() as u32
 }
 
 fn keep(image: &Image, name: &str) -> std::path::PathBuf {
     let dir = std::env::var_os("SKIRMISH_SCREENSHOT_DIR")
         .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| std::env::temp_dir().join(format!("skirmish-viewer-{}", std::process::id())));
+        .unwrap_or_else(|| {
+            std::env::temp_dir().join(format!("skirmish-viewer-{}", std::process::id()))
+        });
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join(name);
     save_png(image, &path).unwrap();
@@ -56,12 +65,22 @@ fn screenshot_shows_units_background_and_damage() {
     // opponent; both idle, so they only shoot.
     let mut scenario = common::scenario("8m");
     scenario.time_limit_s = 600.0;
-    let mut sim = Simulation::with_options(scenario.clone(), 1, SimulationOptions { built_in_opponent: false });
+    let mut sim = Simulation::with_options(
+        scenario.clone(),
+        1,
+        SimulationOptions {
+            built_in_opponent: false,
+        },
+    );
     sim.clear_units();
     let marine = common::unit("Marine");
     sim.spawn_unit(&marine, Side::Player, Vec2::new(8.0, 8.0));
     sim.spawn_unit(&marine, Side::Enemy, Vec2::new(12.0, 8.0));
-    let source = ScenarioSource { arg: "8m".into(), text: String::new(), scenario };
+    let source = ScenarioSource {
+        arg: "8m".into(),
+        text: String::new(),
+        scenario,
+    };
     let mut config = DriverConfig::new(source, Agent::Scripted(Scripted::Na.player(0)));
     config.env = Some(Env::from_simulation(sim));
     config.paused = true;
@@ -88,11 +107,21 @@ fn screenshot_shows_units_background_and_damage() {
         assert!(close(got, palette::MAP), "map at {p}: {got:?}");
     }
     let off_map = layout.to_window(Vec2::new(11.0, -2.0));
-    assert!(close(pixel(&before, off_map), palette::OFF_MAP), "off the map: {:?}", pixel(&before, off_map));
-    assert!(close(before.get_color_at(2, 2).unwrap(), palette::BACKGROUND), "window corner");
+    assert!(
+        close(pixel(&before, off_map), palette::OFF_MAP),
+        "off the map: {:?}",
+        pixel(&before, off_map)
+    );
+    assert!(
+        close(before.get_color_at(2, 2).unwrap(), palette::BACKGROUND),
+        "window corner"
+    );
     let full = health_pixels(&before, &driver, enemy);
     let (_, width) = health_bar(at(enemy), enemy.radius * layout.scale());
-    assert!(full as f32 >= width - 1.0, "a full bar: {full} of {width} pixels");
+    assert!(
+        full as f32 >= width - 1.0,
+        "a full bar: {full} of {width} pixels"
+    );
     drop(driver);
 
     // Three agent steps (24 game loops): both have fired.
@@ -102,12 +131,27 @@ fn screenshot_shows_units_background_and_damage() {
     let after = view.capture().unwrap();
     keep(&after, "viewer-after.png");
     let driver = view.driver();
-    let hurt = driver.shown.units.iter().find(|u| u.side == Side::Enemy).unwrap().clone();
-    assert!(hurt.health.current < hurt.health.max, "the enemy took damage");
-    assert_eq!(hurt.position, enemy.position, "idle units in range stand still");
+    let hurt = driver
+        .shown
+        .units
+        .iter()
+        .find(|u| u.side == Side::Enemy)
+        .unwrap()
+        .clone();
+    assert!(
+        hurt.health.current < hurt.health.max,
+        "the enemy took damage"
+    );
+    assert_eq!(
+        hurt.position, enemy.position,
+        "idle units in range stand still"
+    );
     let left = health_pixels(&after, &driver, &hurt);
     let expected = width * hurt.health.current / hurt.health.max;
     assert!(left < full, "the bar shrinks: {left} < {full}");
-    assert!((left as f32 - expected).abs() <= 2.0, "bar {left} px for {expected} px of health");
+    assert!(
+        (left as f32 - expected).abs() <= 2.0,
+        "bar {left} px for {expected} px of health"
+    );
     assert!(close(pixel(&after, at(&hurt)), palette::ENEMY));
 }

@@ -229,7 +229,11 @@ fn draw(
         }
         if u.selected {
             gizmos
-                .circle_2d(Isometry2d::from_translation(centre), r + 3.0, palette::SELECTED)
+                .circle_2d(
+                    Isometry2d::from_translation(centre),
+                    r + 3.0,
+                    palette::SELECTED,
+                )
                 .resolution(32);
         }
         let (target, colour) = match u.order {
@@ -239,11 +243,7 @@ fn draw(
         };
         if let Some(p) = target {
             let alpha = if u.side == Side::Player { 0.35 } else { 0.12 };
-            gizmos.line_2d(
-                centre,
-                layout.to_window(p),
-                colour.with_alpha(alpha),
-            );
+            gizmos.line_2d(centre, layout.to_window(p), colour.with_alpha(alpha));
             cross(&mut gizmos, layout.to_window(p), 5.0, colour);
         }
     }

@@ -60,8 +60,7 @@ fn keyboard(
     if pressed(KeyCode::ArrowUp) || pressed(KeyCode::Equal) || pressed(KeyCode::NumpadAdd) {
         driver.speed = driver.speed.faster();
     }
-    if pressed(KeyCode::ArrowDown) || pressed(KeyCode::Minus) || pressed(KeyCode::NumpadSubtract)
-    {
+    if pressed(KeyCode::ArrowDown) || pressed(KeyCode::Minus) || pressed(KeyCode::NumpadSubtract) {
         driver.speed = driver.speed.slower();
     }
     if pressed(KeyCode::KeyR) {

@@ -289,10 +289,7 @@ impl Driver {
     }
 
     pub fn has_model(&self) -> bool {
-        matches!(
-            *self.agent.lock().expect("the agent"),
-            Agent::Model { .. }
-        )
+        matches!(*self.agent.lock().expect("the agent"), Agent::Model { .. })
     }
 
     pub fn say(&mut self, line: impl Into<String>) {
@@ -470,8 +467,12 @@ impl Driver {
         if self.segment == 1 {
             return Some(path.clone());
         }
-        let stem = path.file_stem().map_or("recording".into(), |s| s.to_string_lossy());
-        let ext = path.extension().map_or("json".into(), |s| s.to_string_lossy());
+        let stem = path
+            .file_stem()
+            .map_or("recording".into(), |s| s.to_string_lossy());
+        let ext = path
+            .extension()
+            .map_or("json".into(), |s| s.to_string_lossy());
         Some(path.with_file_name(format!("{stem}-{}.{ext}", self.segment)))
     }
 
@@ -545,7 +546,12 @@ impl Driver {
 
     fn end_of_episode_checks(&mut self) -> anyhow::Result<()> {
         let done = self.recorder.episodes().len();
-        let got = self.recorder.episodes().last().expect("just finished").clone();
+        let got = self
+            .recorder
+            .episodes()
+            .last()
+            .expect("just finished")
+            .clone();
         if let Some(replay) = &self.replay {
             let want = &replay.expected[done - 1];
             anyhow::ensure!(
@@ -727,12 +733,15 @@ pub struct DriverPlugin;
 
 impl Plugin for DriverPlugin {
     fn build(&self, app: &mut App) {
-        app.add_systems(Update, (poll_scenario, drive).chain().in_set(ViewerSet::Drive))
-            .add_systems(Last, report_on_exit)
-            .configure_sets(
-                Update,
-                (ViewerSet::Input, ViewerSet::Drive, ViewerSet::Draw).chain(),
-            );
+        app.add_systems(
+            Update,
+            (poll_scenario, drive).chain().in_set(ViewerSet::Drive),
+        )
+        .add_systems(Last, report_on_exit)
+        .configure_sets(
+            Update,
+            (ViewerSet::Input, ViewerSet::Drive, ViewerSet::Draw).chain(),
+        );
     }
 }
 
@@ -758,11 +767,7 @@ fn drive(mut driver: ResMut<Driver>, time: Res<Time>, mut exit: MessageWriter<Ap
     }
 }
 
-fn report_on_exit(
-    driver: Res<Driver>,
-    mut exits: MessageReader<AppExit>,
-    mut done: Local<bool>,
-) {
+fn report_on_exit(driver: Res<Driver>, mut exits: MessageReader<AppExit>, mut done: Local<bool>) {
     if exits.read().next().is_some() && !*done {
         *done = true;
         println!("{}", driver.report());

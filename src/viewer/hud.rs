@@ -15,6 +15,7 @@ use crate::sim::GAME_LOOPS_PER_SECOND;
 #[derive(Component)]
 pub enum HudText {
     Status,
+    Score,
     Message,
     Help,
 }
@@ -39,8 +40,19 @@ fn spawn(mut commands: Commands) {
     let left = FIELD_MIN.x;
     let top = HEIGHT / 2.0 - 8.0;
     for (which, y, size, colour) in [
-        (HudText::Status, top, 17.0, Color::srgb(0.92, 0.93, 0.95)),
-        (HudText::Message, top - 22.0, 15.0, Color::srgb(1.0, 0.85, 0.4)),
+        (HudText::Status, top, 16.0, Color::srgb(0.92, 0.93, 0.95)),
+        (
+            HudText::Score,
+            top - 20.0,
+            16.0,
+            Color::srgb(0.92, 0.93, 0.95),
+        ),
+        (
+            HudText::Message,
+            top - 40.0,
+            14.0,
+            Color::srgb(1.0, 0.85, 0.4),
+        ),
         (
             HudText::Help,
             FIELD_MIN.y - 8.0,
@@ -63,24 +75,25 @@ fn update(driver: Res<Driver>, mut texts: Query<(&HudText, &mut Text2d, &mut Tex
     let d = &*driver;
     let seconds = d.shown.game_loop as f32 / GAME_LOOPS_PER_SECOND;
     let [w, dr, l] = d.score;
-    let mut status = format!(
-        "{}  |  {}  |  episode {}  |  game time {seconds:5.1} s  |  reward {:+.2}  |  score W {w}  D {dr}  L {l}  |  speed {}",
+    let status = format!(
+        "{}  |  {}  |  episode {}  |  game time {seconds:5.1} s  |  reward {:+.2}",
         d.played.name,
         d.agent_name(),
         d.episode,
         d.reward,
-        d.speed.label()
     );
+    let mut score = format!("score W {w}  D {dr}  L {l}  |  speed {}", d.speed.label());
     if d.paused {
-        status += "  |  PAUSED";
+        score += "  |  PAUSED";
     }
     if let Some(o) = d.last_outcome {
-        status += &format!("  |  {o:?}!");
+        score += &format!("  |  {o:?}!");
     }
     let (warn, note) = (Color::srgb(1.0, 0.35, 0.3), Color::srgb(1.0, 0.85, 0.4));
     for (which, mut text, mut colour) in &mut texts {
         let (line, want) = match which {
             HudText::Status => (status.clone(), colour.0),
+            HudText::Score => (score.clone(), colour.0),
             HudText::Message => {
                 if let Some(e) = &d.error {
                     (format!("error: {e}"), warn)

@@ -50,16 +50,18 @@ impl PluginGroup for ViewerPlugins {
 pub fn run_window(driver: Driver) -> anyhow::Result<()> {
     let title = format!("skirmish: {}", driver.title());
     let mut app = App::new();
-    app.add_plugins(DefaultPlugins.set(WindowPlugin {
-        primary_window: Some(Window {
-            title,
-            resolution: WindowResolution::new(layout::WIDTH as u32, layout::HEIGHT as u32)
-                .with_scale_factor_override(1.0),
-            resizable: false,
+    app.add_plugins(
+        DefaultPlugins.set(WindowPlugin {
+            primary_window: Some(Window {
+                title,
+                resolution: WindowResolution::new(layout::WIDTH as u32, layout::HEIGHT as u32)
+                    .with_scale_factor_override(1.0),
+                resizable: false,
+                ..default()
+            }),
             ..default()
         }),
-        ..default()
-    }))
+    )
     .insert_resource(ClearColor(battlefield::palette::BACKGROUND))
     .insert_resource(driver)
     .add_plugins(ViewerPlugins)

@@ -236,7 +236,9 @@ fn update_text(
                 v.observation.size,
                 v.observation.size
             ),
-            (PanelText::Title, None) => "The agent's observation appears with its first step".into(),
+            (PanelText::Title, None) => {
+                "The agent's observation appears with its first step".into()
+            }
             (PanelText::Label(i), Some(v)) => v.channel_names.get(*i).cloned().unwrap_or_default(),
             (PanelText::QLabel(i), Some(v)) if v.decision.q.is_some() => {
                 let on = matches!((*heat, i), (HeatMap::Screen, 0) | (HeatMap::Screen2, 1));
