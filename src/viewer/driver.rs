@@ -315,7 +315,7 @@ impl Driver {
                 let start = Instant::now();
                 while !self.finished && self.error.is_none() && self.hold <= 0.0 {
                     self.play_step();
-                    if start.elapsed().as_secs_f64() > 0.015 {
+                    if start.elapsed().as_secs_f64() > 0.015 || self.limits_reached() {
                         break;
                     }
                 }
@@ -330,6 +330,9 @@ impl Driver {
                 {
                     self.show_next_frame();
                     self.budget -= 1.0;
+                    if self.limits_reached() {
+                        break;
+                    }
                 }
                 // After a stall (a slow frame, a hold), do not race to catch up.
                 self.budget = self.budget.min(k as f64 * 2.0);
