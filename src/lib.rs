@@ -9,6 +9,8 @@
 //! - [`eval`]: score tables of players on scenarios.
 //! - [`experiment`]: experiment files, their jobs (here or on a cluster) and reports.
 //! - [`bench`]: simulation and environment benchmarks.
+//! - [`recording`]: episode files that replay bit-exactly.
+//! - `viewer` (feature `viewer`): the windowed viewer (`watch`, `replay`).
 
 pub mod agent;
 pub mod bench;
@@ -16,5 +18,8 @@ pub mod env;
 pub mod eval;
 pub mod experiment;
 pub mod players;
+pub mod recording;
 pub mod scenario;
 pub mod sim;
+#[cfg(feature = "viewer")]
+pub mod viewer;
