@@ -714,7 +714,15 @@ fn watch(args: WatchArgs, unit_types: UnitTypes) -> anyhow::Result<()> {
             // bevy renders through wgpu 29 and burn's wgpu is 30: they cannot share the GPU,
             // so the policy runs on burn's CPU backend.
             let model = Model::load(dir, &burn::tensor::Device::flex())?;
-            Agent::model(dir.display().to_string(), model, &source.scenario)?
+            // The HUD has room for the run's own name (and its experiment entry), not a path.
+            let parts: Vec<String> = dir
+                .components()
+                .rev()
+                .take(2)
+                .map(|c| c.as_os_str().to_string_lossy().into_owned())
+                .collect();
+            let name = parts.into_iter().rev().collect::<Vec<_>>().join("/");
+            Agent::model(name, model, &source.scenario)?
         }
         (None, Some(player)) => Agent::Scripted(player.player(args.seed)),
         (None, None) => anyhow::bail!("give --player or --model"),

@@ -75,19 +75,23 @@ fn update(driver: Res<Driver>, mut texts: Query<(&HudText, &mut Text2d, &mut Tex
     let d = &*driver;
     let seconds = d.shown.game_loop as f32 / GAME_LOOPS_PER_SECOND;
     let [w, dr, l] = d.score;
+    // Two lines that stay left of the side panel even with a long run name.
     let status = format!(
-        "{}  |  {}  |  episode {}  |  game time {seconds:5.1} s  |  reward {:+.2}",
+        "{}  |  {}  |  episode {}",
         d.played.name,
         d.agent_name(),
         d.episode,
-        d.reward,
     );
-    let mut score = format!("score W {w}  D {dr}  L {l}  |  speed {}", d.speed.label());
+    let mut score = format!(
+        "game time {seconds:5.1} s | reward {:+.2} | score W {w} D {dr} L {l} | speed {}",
+        d.reward,
+        d.speed.label()
+    );
     if d.paused {
-        score += "  |  PAUSED";
+        score += " | PAUSED";
     }
     if let Some(o) = d.last_outcome {
-        score += &format!("  |  {o:?}!");
+        score += &format!(" | {o:?}!");
     }
     let (warn, note) = (Color::srgb(1.0, 0.35, 0.3), Color::srgb(1.0, 0.85, 0.4));
     for (which, mut text, mut colour) in &mut texts {
