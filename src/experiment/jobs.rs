@@ -247,7 +247,7 @@ impl Plan {
 
     /// The stored score of `subject` on `scenario`, if it was evaluated with these settings
     /// (and, for a model, at its current checkpoint).
-    fn cached(
+    pub(super) fn cached(
         &self,
         dir: &Path,
         subject: &Subject,

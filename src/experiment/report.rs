@@ -7,9 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use serde::Deserialize;
 
-use super::jobs::{
-    EvaluationRecord, SelectionRecord, evaluation_file, finished_checkpoint, read_json, subject_dir,
-};
+use super::jobs::{SelectionRecord, finished_checkpoint, read_json, subject_dir};
 use super::plan::{Group, JobKind, Plan, Subject, scenario_label};
 use super::plots::{Line, line_chart};
 use crate::agent::run::{EVAL_FILE, METRICS_FILE};
@@ -339,8 +337,8 @@ fn stored(
     seed: u64,
 ) -> Option<EvalRow> {
     let dir = subject_dir(&plan.out, subject);
-    read_json::<EvaluationRecord>(&evaluation_file(&dir, scenario, episodes, seed))
-        .ok()
+    // The same check as the jobs': a score of an older checkpoint does not count.
+    plan.cached(&dir, subject, scenario, episodes, seed)
         .map(|r| r.row)
 }
 
