@@ -203,6 +203,11 @@ struct EvalArgs {
     /// Also write the table as CSV.
     #[arg(long)]
     csv: Option<PathBuf>,
+    /// A reference table to print ours beside, e.g. docs/reference/sc2-scripted-calibration.csv
+    /// (CSV: `scenario` and one column per player, scores in [0, 1]); `--json` rows gain
+    /// `reference` and `diff`.
+    #[arg(long, value_name = "FILE.csv")]
+    compare: Option<PathBuf>,
     /// Record every episode: one file per scenario, player and lane in this folder
     /// (replay one with `skirmish replay FILE`).
     #[arg(long)]
@@ -490,6 +495,22 @@ fn train(scenarios: Vec<Scenario>, args: &TrainArgs) -> anyhow::Result<()> {
 
 fn eval(sources: &[ScenarioSource], args: &EvalArgs) -> anyhow::Result<()> {
     anyhow::ensure!(args.episodes >= 1, "--episodes must be at least 1");
+    // The reference table is checked before any episode is played.
+    let reference = match &args.compare {
+        Some(path) => {
+            let table = skirmish::eval::ReferenceTable::load(path)?;
+            let scenarios: Vec<String> = sources.iter().map(|s| s.scenario.name.clone()).collect();
+            let players: Vec<String> = args
+                .player
+                .iter()
+                .map(|p| p.name().to_string())
+                .chain(args.model.iter().map(|dir| dir.display().to_string()))
+                .collect();
+            table.check_covers(&scenarios, &players)?;
+            Some(table)
+        }
+        None => None,
+    };
     if let Some(dir) = &args.record_dir {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
@@ -565,14 +586,23 @@ fn eval(sources: &[ScenarioSource], args: &EvalArgs) -> anyhow::Result<()> {
     }
     progress.finish_and_clear();
     print!("{}", skirmish::eval::markdown(&rows));
+    if let Some(reference) = &reference {
+        let comparison = skirmish::eval::Comparison::new(&rows, reference);
+        print!("\ncompared with {}:\n\n{comparison}", reference.file);
+    }
     eprintln!(
         "{total} episodes in {:.1} s (seed {}, {threads} threads)",
         start.elapsed().as_secs_f64(),
         args.seed
     );
     if let Some(path) = &args.json {
-        std::fs::write(path, serde_json::to_string_pretty(&rows)?)
-            .with_context(|| format!("writing {}", path.display()))?;
+        let json = match &reference {
+            Some(reference) => serde_json::to_string_pretty(
+                &skirmish::eval::compare::compared_rows(&rows, reference),
+            )?,
+            None => serde_json::to_string_pretty(&rows)?,
+        };
+        std::fs::write(path, json).with_context(|| format!("writing {}", path.display()))?;
     }
     if let Some(path) = &args.csv {
         skirmish::eval::write_csv(&rows, path)

@@ -1,4 +1,7 @@
-//! Evaluation: players on scenarios, N episodes each, as a score table.
+//! Evaluation: players on scenarios, N episodes each, as a score table; [`compare`] sets
+//! it beside a reference table.
+
+pub mod compare;
 
 use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -11,6 +14,8 @@ use crate::players::Player;
 use crate::recording::{Recorder, ScenarioSource};
 use crate::scenario::Scenario;
 use crate::sim::Outcome;
+
+pub use compare::{Comparison, ReferenceTable};
 
 /// Episodes of one evaluation are spread over this many environments, env i playing
 /// episodes i, i + LANES, ...: a fixed split, so results do not depend on threads.
