@@ -7,7 +7,7 @@ use clap::{Args, Parser, Subcommand};
 use skirmish::agent::{DeviceChoice, Model, TrainConfig, TrainOptions, Trainer, device};
 use skirmish::players::Scripted;
 use skirmish::recording::{Recording, ScenarioSource};
-use skirmish::scenario::{Scenario, UnitTypes, expand_all, resolve_scenario};
+use skirmish::scenario::{Mechanic, Scenario, UnitTypes, expand_all, resolve_scenario};
 use skirmish::sim::{EpisodeStatus, Outcome, Simulation};
 
 /// StarCraft II-style combat micro for deep RL, without StarCraft II.
@@ -197,6 +197,10 @@ struct EvalArgs {
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
+    /// Switch SC2 mechanics off, for ablations (in every scenario evaluated); to record
+    /// such episodes, put a `[mechanics]` table in a scenario file instead.
+    #[arg(long, value_enum, value_delimiter = ',', conflicts_with = "record_dir")]
+    without: Vec<Mechanic>,
     /// Also write the table as JSON (a list of rows).
     #[arg(long)]
     json: Option<PathBuf>,
@@ -338,6 +342,15 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let sources = expand_all(&args.scenario)
                 .iter()
                 .map(|arg| ScenarioSource::load(arg, &unit_types))
+                .map(|source| {
+                    source.map(|mut source| {
+                        source.scenario.mechanics = args
+                            .without
+                            .iter()
+                            .fold(source.scenario.mechanics, |m, off| m.without(*off));
+                        source
+                    })
+                })
                 .collect::<anyhow::Result<Vec<_>>>()?;
             eval(&sources, &args)
         }

@@ -225,19 +225,59 @@ fn attack_and_move_orders_from_clicks() {
         .unwrap();
     assert_eq!(order_of(&mut env, own[0]), Order::AttackUnit(own[2]));
     // On empty ground: attack-move to that pixel's centre.
-    let p = Point::new(40, 70);
+    let p = Point::new(40, 60);
     env.step(&Action::attack_screen(p)).unwrap();
     assert_eq!(
         order_of(&mut env, own[0]),
-        Order::AttackMove(env.camera().pixel_centre(40, 70))
+        Order::AttackMove(env.camera().pixel_centre(40, 60))
     );
     env.step(&Action::move_screen(p)).unwrap();
     assert_eq!(
         order_of(&mut env, own[0]),
-        Order::Move(env.camera().pixel_centre(40, 70))
+        Order::Move(env.camera().pixel_centre(40, 60))
     );
     // Unselected units were not ordered.
     assert_eq!(order_of(&mut env, own[1]), Order::Idle);
+    // Beyond the map's edge (the camera shows more than the map): the nearest point on it.
+    env.step(&Action::move_screen(Point::new(40, 83))).unwrap();
+    let Order::Move(edge) = order_of(&mut env, own[0]) else {
+        panic!("a move")
+    };
+    assert_eq!(edge.y, unit("Marine").radius);
+}
+
+#[test]
+fn orders_to_the_selection_are_group_orders() {
+    let (mut env, own, enemy) = three_marines();
+    let order_of = |env: &mut Env, e| {
+        env.simulation()
+            .units()
+            .into_iter()
+            .find(|u| u.entity == e)
+            .unwrap()
+            .order
+    };
+    // The three Marines fit in SC2's 6 x 6 box, so each keeps its offset from the group's
+    // centre; on a unit, all attack that one unit.
+    env.step(&Action::select_army()).unwrap();
+    let goal = env.camera().pixel_centre(60, 30);
+    env.step(&Action::attack_screen(Point::new(60, 30)))
+        .unwrap();
+    for (i, &u) in own.iter().enumerate() {
+        let offset = Vec2::new(2.0 * i as f32 - 2.0, 0.0);
+        let Order::AttackMove(p) = order_of(&mut env, u) else {
+            panic!("an attack-move")
+        };
+        assert!(
+            (p - goal - offset).length() < 0.2,
+            "{p} vs {goal} + {offset}"
+        );
+    }
+    env.step(&Action::attack_screen(pixel(&env, Vec2::new(20.0, 14.0))))
+        .unwrap();
+    for &u in &own {
+        assert_eq!(order_of(&mut env, u), Order::AttackUnit(enemy));
+    }
 }
 
 #[test]

@@ -175,9 +175,10 @@ hp = 45
 attributes = ["light", "biological"]
 radius = 0.375
 speed = 3.15
-acquire_range = 5
-help_radius = 5
-leash = 8
+min_scan_range = 2
+help_radius = 4
+help_interval_loops = 32
+leash = 21
 weapon = { damage = 6, cooldown_s = 0.61, range = 5 }
 "#;
 
@@ -208,6 +209,19 @@ fn unit_type_errors() {
         "greater than 0",
     );
     expect_unit_error("\"light\"", "\"lite\"", "attributes", "unknown variant");
+    expect_unit_error(
+        "min_scan_range = 2",
+        "min_scan_range = -2",
+        "min_scan_range",
+        "at least 0",
+    );
+    expect_unit_error(
+        "help_interval_loops = 32",
+        "help_interval_loops = 0",
+        "help_interval_loops",
+        "between 1 and 100000",
+    );
+    expect_unit_error("leash = 21", "leash = 0", "leash", "greater than 0");
     let twice = format!("{MARINE}{MARINE}");
     let err = UnitTypes::parse("units.toml", &twice).unwrap_err();
     assert!(
@@ -225,4 +239,18 @@ fn missing_file_is_an_error_not_a_panic() {
     );
     let err = resolve_scenario("no-such-scenario", &UnitTypes::shipped()).unwrap_err();
     assert!(err.message.contains("shipped: 4m"), "{err}");
+}
+
+#[test]
+fn mechanics_can_be_switched_off_in_the_file() {
+    use skirmish::scenario::Mechanics;
+    assert_eq!(parse(GOOD).unwrap().mechanics, Mechanics::default());
+    let text = format!("{GOOD}\n[mechanics]\ngroup_orders = false\nleash = false\n");
+    let m = parse(&text).unwrap().mechanics;
+    assert!(!m.group_orders && !m.leash && m.scan_range && m.call_for_help);
+    let text = format!("{GOOD}\n[mechanics]\nleashes = false\n");
+    let line = text.lines().position(|l| l.starts_with("leashes")).unwrap() + 1;
+    let err = parse(&text).unwrap_err();
+    assert_eq!((err.line, err.field.as_str()), (line, "leashes"), "{err}");
+    assert!(err.message.contains("unknown field"), "{err}");
 }

@@ -89,7 +89,9 @@ fn damage_arithmetic_stalker_vs_marine() {
 
 #[test]
 fn range_is_edge_to_edge() {
-    let marine = unit("Marine");
+    // Rooted: each sees the other (scan range 5.5) but cannot close in.
+    let mut marine = unit("Marine");
+    marine.speed = 1e-4;
     // Two Marines (radius 0.375, range 5): in range up to a centre distance of 5.75.
     for (distance, expect_fire) in [(5.74, true), (5.76, false)] {
         let mut sim = sandbox();
@@ -222,7 +224,9 @@ fn move_ignores_enemies_while_attack_move_engages() {
         let mut sim = sandbox();
         let runner = sim.spawn_unit(&unit("Marine"), Side::Player, Vec2::new(2.0, 4.0));
         let mut sentry_type = unit("Marine");
-        sentry_type.acquire_range = 0.1; // it will not notice the runner on its own
+        // Melee reach and no minimum scan range: it will not notice the runner on its own.
+        sentry_type.weapon.range = 0.1;
+        sentry_type.min_scan_range = 0.0;
         sentry_type.help_radius = 0.0;
         let sentry = sim.spawn_unit(&sentry_type, Side::Enemy, Vec2::new(11.0, 8.0));
         sim.order(sentry, Order::Move(Vec2::new(11.0, 8.0)))

@@ -312,14 +312,12 @@ impl Env {
                     (_, Some(target)) => Order::AttackUnit(target.entity),
                     (_, None) => Order::AttackMove(ground),
                 };
-                for u in own().filter(|u| u.selected) {
-                    // A unit cannot attack itself: clicking on a selected unit sends the others.
-                    if order != Order::AttackUnit(u.entity) {
-                        self.sim
-                            .order(u.entity, order)
-                            .expect("units of the current observation exist");
-                    }
-                }
+                // One group order to the selection (a unit clicked on is left out of an
+                // attack on itself).
+                let selected: Vec<_> = own().filter(|u| u.selected).map(|u| u.entity).collect();
+                self.sim
+                    .order_group(&selected, order)
+                    .expect("units of the current observation exist");
             }
         }
     }

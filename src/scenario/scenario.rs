@@ -26,6 +26,57 @@ pub struct Scenario {
     pub spawn: SpawnConfig,
     pub reward: RewardConfig,
     pub features: FeatureConfig,
+    pub mechanics: Mechanics,
+}
+
+/// SC2 order mechanics that can be switched off one at a time (all on by default), to see
+/// what each contributes (`eval --without ...`, or a `[mechanics]` table in the file).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Mechanics {
+    /// One order to several units keeps a compact group's formation ("magic box");
+    /// off: every unit heads for the clicked point itself.
+    pub group_orders: bool,
+    /// Idle and attack-moving units notice enemies at their scan range; off: only once
+    /// an enemy is within weapon range.
+    pub scan_range: bool,
+    /// Idle allies near a unit that was hit go after the attacker; off: only the victim
+    /// responds.
+    pub call_for_help: bool,
+    /// An idle unit gives up a chase beyond its leash and walks back; off: it chases on.
+    pub leash: bool,
+}
+
+impl Default for Mechanics {
+    fn default() -> Self {
+        Self {
+            group_orders: true,
+            scan_range: true,
+            call_for_help: true,
+            leash: true,
+        }
+    }
+}
+
+/// The name of one switch of [`Mechanics`], for the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, clap::ValueEnum)]
+pub enum Mechanic {
+    GroupOrders,
+    ScanRange,
+    CallForHelp,
+    Leash,
+}
+
+impl Mechanics {
+    pub fn without(mut self, mechanic: Mechanic) -> Self {
+        match mechanic {
+            Mechanic::GroupOrders => self.group_orders = false,
+            Mechanic::ScanRange => self.scan_range = false,
+            Mechanic::CallForHelp => self.call_for_help = false,
+            Mechanic::Leash => self.leash = false,
+        }
+        self
+    }
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -109,6 +160,10 @@ impl Scenario {
         (self.time_limit_s * crate::sim::GAME_LOOPS_PER_SECOND).round() as u32
     }
 
+    pub fn with_mechanics(self, mechanics: Mechanics) -> Self {
+        Self { mechanics, ..self }
+    }
+
     /// Whether the enemy army is the player's mirrored (same type and count rule):
     /// then one count is drawn per episode and positions are point-reflected.
     pub fn mirrored(&self) -> bool {
@@ -135,6 +190,8 @@ struct ScenarioFile {
     #[serde(default)]
     reward: RewardFile,
     features: FeaturesFile,
+    #[serde(default)]
+    mechanics: Mechanics,
 }
 
 #[derive(Deserialize)]
@@ -354,6 +411,7 @@ impl ScenarioFile {
                 },
                 buffs: self.features.buffs,
             },
+            mechanics: self.mechanics,
         })
     }
 }

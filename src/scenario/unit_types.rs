@@ -63,15 +63,30 @@ pub struct UnitType {
     pub weapon: WeaponStats,
     pub radius: f32,
     pub speed: f32,
-    /// Enemies whose edge comes this close are acquired by idle and attack-moving units.
-    pub acquire_range: f32,
-    /// Idle allies this close to an attacked unit join the fight ("call for help").
+    /// SC2's minimum scan range: the scan range is never less (see [`UnitType::scan_range`]).
+    pub min_scan_range: f32,
+    /// Idle allies within this edge distance of a unit that was hit go after the
+    /// attacker ("call for help").
     pub help_radius: f32,
-    /// How far an idle unit chases from where it stood before it gives up and returns.
+    /// A unit that was hit calls for help at most once per this many game loops.
+    pub help_interval_loops: u32,
+    /// An idle unit gives up a chase once its target is this far from where the unit
+    /// acquired it, and walks back there.
     pub leash: f32,
     pub health_regen_per_s: f32,
     pub shield_regen_per_s: f32,
     pub shield_regen_delay_s: f32,
+}
+
+/// How far beyond the weapon's range a unit's scan for targets reaches (SC2 data).
+pub const SCAN_BEYOND_RANGE: f32 = 0.5;
+
+impl UnitType {
+    /// Edge distance at which idle and attack-moving units notice enemies: SC2's
+    /// max(weapon range + 0.5, minimum scan range).
+    pub fn scan_range(&self) -> f32 {
+        (self.weapon.range + SCAN_BEYOND_RANGE).max(self.min_scan_range)
+    }
 }
 
 /// Every unit type a scenario may name.
@@ -154,8 +169,10 @@ struct UnitEntry {
     attributes: Vec<Attribute>,
     radius: Spanned<f32>,
     speed: Spanned<f32>,
-    acquire_range: Spanned<f32>,
+    #[serde(default)]
+    min_scan_range: Option<Spanned<f32>>,
     help_radius: Spanned<f32>,
+    help_interval_loops: Spanned<i64>,
     leash: Spanned<f32>,
     #[serde(default)]
     health_regen_per_s: Option<Spanned<f32>>,
@@ -263,8 +280,25 @@ impl UnitEntry {
             weapon,
             radius: check.positive(&self.radius, "radius")?,
             speed: check.positive(&self.speed, "speed")?,
-            acquire_range: check.positive(&self.acquire_range, "acquire_range")?,
+            min_scan_range: check.optional_non_negative(
+                &self.min_scan_range,
+                "min_scan_range",
+                0.0,
+            )?,
             help_radius: check.non_negative(&self.help_radius, "help_radius")?,
+            help_interval_loops: {
+                let loops = *self.help_interval_loops.get_ref();
+                u32::try_from(loops)
+                    .ok()
+                    .filter(|l| (1..=100_000).contains(l))
+                    .ok_or_else(|| {
+                        source.error(
+                            self.help_interval_loops.span(),
+                            "help_interval_loops",
+                            format!("{loops} is not allowed: must be between 1 and 100000"),
+                        )
+                    })?
+            },
             leash: check.positive(&self.leash, "leash")?,
             health_regen_per_s: check.optional_non_negative(
                 &self.health_regen_per_s,

@@ -29,6 +29,7 @@ pub struct Hit {
     pub victim: Entity,
     pub victim_side: Side,
     pub victim_position: Vec2,
+    pub victim_radius: f32,
     pub damage: f32,
 }
 
@@ -109,7 +110,7 @@ fn fire_weapons(
         attacks.push((entity, victim, *weapon));
     }
     for (attacker, victim, weapon) in attacks.drain(..) {
-        let Ok((side, transform, _, attributes, armour, mut health, mut shields, mut last)) =
+        let Ok((side, transform, radius, attributes, armour, mut health, mut shields, mut last)) =
             victims.get_mut(victim)
         else {
             continue;
@@ -124,6 +125,7 @@ fn fire_weapons(
             victim,
             victim_side: *side,
             victim_position: transform.translation.truncate(),
+            victim_radius: radius.0,
             damage: to_shields + to_health,
         });
     }

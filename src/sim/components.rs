@@ -77,9 +77,19 @@ pub enum Order {
 #[derive(Component, Debug, Clone, Copy, PartialEq, Default)]
 pub struct Target(pub Option<Entity>);
 
-/// Where an idle unit stood before it started chasing: the leash is measured from here.
+/// Where the unit came to rest when its last order ended: an idle unit chases from here
+/// (the leash is measured from it) and walks back here when the chase is over.
 #[derive(Component, Debug, Clone, Copy, PartialEq, Default)]
 pub struct Home(pub Vec2);
+
+/// The shared point an idle unit stopped at as its Move / AttackMove ended; units sent to
+/// the same point stop when they touch it (how a group settles around one point).
+#[derive(Component, Debug, Clone, Copy, PartialEq, Default)]
+pub struct Settled(pub Option<Vec2>);
+
+/// Game loop of the episode at which the unit last called for help.
+#[derive(Component, Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct LastHelpCall(pub Option<u32>);
 
 #[derive(Component, Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Selected(pub bool);
@@ -87,8 +97,10 @@ pub struct Selected(pub bool);
 /// How the unit notices enemies (unit-type settings).
 #[derive(Component, Debug, Clone, Copy, PartialEq)]
 pub struct Awareness {
-    pub acquire_range: f32,
+    /// Edge distance at which it notices enemies on its own (SC2's scan range).
+    pub scan_range: f32,
     pub help_radius: f32,
+    pub help_interval_loops: u32,
     pub leash: f32,
 }
 

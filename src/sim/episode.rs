@@ -123,8 +123,9 @@ pub fn unit_bundle(unit: &Arc<UnitType>, side: Side, position: Vec2) -> impl Bun
             Radius(unit.radius),
             Speed(unit.speed),
             Awareness {
-                acquire_range: unit.acquire_range,
+                scan_range: unit.scan_range(),
                 help_radius: unit.help_radius,
+                help_interval_loops: unit.help_interval_loops,
                 leash: unit.leash,
             },
             Regeneration {
@@ -138,6 +139,8 @@ pub fn unit_bundle(unit: &Arc<UnitType>, side: Side, position: Vec2) -> impl Bun
             Order::Idle,
             Target(None),
             Home(position),
+            Settled(None),
+            LastHelpCall(None),
             WeaponCooldown(0.0),
             LastDamaged(None),
             Selected(false),

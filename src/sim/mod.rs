@@ -20,7 +20,7 @@ pub use components::*;
 pub use episode::{ActiveScenario, EpisodePlugin, EpisodeState, EpisodeStatus, Outcome, SimRng};
 pub use movement::MovementPlugin;
 pub use opponent::BuiltInOpponentPlugin;
-pub use orders::OrdersPlugin;
+pub use orders::{ARRIVAL_SLACK, FORMATION_BOX, OrdersPlugin, group_goals, group_goals_on_map};
 pub use physics::{PhysicsPlugin, edge_distance};
 pub use regeneration::RegenerationPlugin;
 pub use simulation::{OrderError, Simulation, SimulationOptions, UnitState};

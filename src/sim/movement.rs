@@ -11,6 +11,7 @@ use bevy::prelude::*;
 use bevy_rapier2d::prelude::{Dominance, Velocity};
 
 use super::components::*;
+use super::orders::arrived;
 use super::physics::edge_distance;
 use super::{GAME_LOOPS_PER_SECOND, GameLoop, GameLoopSet};
 
@@ -61,6 +62,7 @@ type SteerQuery<'a> = (
     &'a Weapon,
     &'a Order,
     &'a Target,
+    &'a Home,
     &'a mut Velocity,
     &'a mut Dominance,
 );
@@ -81,7 +83,7 @@ fn steer(
     let index = |bodies: &[Body], e: Entity| bodies.binary_search_by_key(&e, |b| b.entity).ok();
 
     // First where everyone goes (and so who stands still), then how they get there.
-    for (entity, _, _, _, weapon, order, target, ..) in &units {
+    for (entity, _, _, _, weapon, order, target, home, ..) in &units {
         let me = index(&bodies, entity).expect("every unit has a body");
         let aimed = target.0.and_then(|t| index(&bodies, t)).map(|t| bodies[t]);
         bodies[me].goal = match (aimed, order) {
@@ -94,11 +96,15 @@ fn steer(
             }
             (Some(t), _) => Some((t.position, Some(t.entity))),
             (None, Order::Move(p) | Order::AttackMove(p)) => Some((*p, None)),
+            // A chase is over: back to where it rested.
+            (None, Order::Idle) if !arrived(bodies[me].position, bodies[me].radius, home.0) => {
+                Some((home.0, None))
+            }
             (None, _) => None,
         };
     }
 
-    for (entity, _, _, speed, weapon, _, _, mut velocity, mut dominance) in &mut units {
+    for (entity, _, _, speed, weapon, _, _, _, mut velocity, mut dominance) in &mut units {
         let me = bodies[index(&bodies, entity).expect("every unit has a body")];
         dominance.set_if_neq(Dominance {
             groups: if me.standing() { HOLDING } else { MOVING },

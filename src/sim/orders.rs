@@ -1,18 +1,26 @@
 //! SC2 order semantics and target acquisition, decided once per game loop.
 //!
-//! - Idle: acquires enemies within its acquire range, or whoever attacked it or an ally
-//!   within its help radius; chases within its leash from home, then walks back.
-//! - Move: goes to the point ignoring enemies; idle on arrival.
+//! - Idle: acquires enemies within its scan range, the unit that hit it (from any
+//!   distance), or the attacker of an ally within its help radius that called for help;
+//!   a unit firing at an armed target keeps it. It chases from where it rests (home) and
+//!   gives up once the target is beyond its leash from there, walking back ignoring
+//!   enemies; when a chase ends otherwise it walks back home, still scanning.
+//! - Move: goes to the point ignoring enemies and damage; idle on arrival.
 //! - AttackMove: engages enemies met on the way (those that can fight back first, then the
-//!   nearest; keeps a target while it stays in weapon range); idle on arrival.
+//!   nearest; keeps a target while it stays in weapon range; answers its own attacker; no
+//!   leash); idle on arrival.
 //! - AttackUnit: that unit and nothing else, friend or foe, until it dies; then idle.
+//!
+//! One order given to several units is a group order (see [`group_goals`]).
 
 use bevy::prelude::*;
 
 use super::combat::HitLog;
 use super::components::*;
+use super::episode::{ActiveScenario, EpisodeState};
 use super::physics::edge_distance;
 use super::{GameLoop, GameLoopSet};
+use crate::scenario::Scenario;
 
 pub struct OrdersPlugin;
 
@@ -22,12 +30,50 @@ impl Plugin for OrdersPlugin {
     }
 }
 
-/// A point counts as reached within this distance plus the unit's radius, so that a group
-/// sent to one point settles instead of pushing for the exact spot forever.
+/// A point counts as reached within this distance plus the unit's radius; and a unit
+/// sent to a point shared with others stops when it comes this close (edge to edge) to
+/// one that has already stopped there, so that a group settles around the point instead
+/// of pushing for it forever.
 pub const ARRIVAL_SLACK: f32 = 0.1;
 
 pub fn arrived(position: Vec2, radius: f32, goal: Vec2) -> bool {
     position.distance(goal) <= radius + ARRIVAL_SLACK
+}
+
+/// SC2's "magic box": a group whose circles fit in a box this wide and high keeps its
+/// formation when sent to a point outside the box.
+pub const FORMATION_BOX: f32 = 6.0;
+
+/// Each unit's own goal for one point order given to all of `units` (centre, radius)
+/// at once, as SC2 does it: a compact group (bounding box of its circles at most
+/// [`FORMATION_BOX`] on both sides) sent outside its box keeps its formation, each unit
+/// heading for the point plus its offset from the group's mean centre; otherwise
+/// (spread out, a point inside the box, or `formation` off) all share the point.
+pub fn group_goals(units: &[(Vec2, f32)], point: Vec2, formation: bool) -> Vec<Vec2> {
+    let (lo, hi) = units.iter().fold(
+        (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY)),
+        |(lo, hi), (p, r)| (lo.min(*p - *r), hi.max(*p + *r)),
+    );
+    let size = hi - lo;
+    let inside = point.cmpge(lo).all() && point.cmple(hi).all();
+    if !formation || units.is_empty() || size.max_element() > FORMATION_BOX || inside {
+        return vec![point; units.len()];
+    }
+    let centre = units.iter().map(|(p, _)| *p).sum::<Vec2>() / units.len() as f32;
+    units.iter().map(|(p, _)| point + (*p - centre)).collect()
+}
+
+/// [`group_goals`] for a point on this scenario's map: the point and every goal are kept
+/// on the map (a goal at least the unit's radius from the edges), as SC2 sends a click
+/// beyond the pathable area to its edge.
+pub fn group_goals_on_map(units: &[(Vec2, f32)], point: Vec2, scenario: &Scenario) -> Vec<Vec2> {
+    let size = Vec2::new(scenario.map_width, scenario.map_height);
+    let point = point.clamp(Vec2::ZERO, size);
+    group_goals(units, point, scenario.mechanics.group_orders)
+        .into_iter()
+        .zip(units)
+        .map(|(goal, (_, r))| goal.clamp(Vec2::splat(*r), (size - *r).max(Vec2::splat(*r))))
+        .collect()
 }
 
 /// What the order rules need to know about every unit, taken before any order changes.
@@ -38,122 +84,216 @@ struct Seen {
     position: Vec2,
     radius: f32,
     armed: bool,
+    /// The shared point it stopped at, while it stands there idle.
+    settled: Option<Vec2>,
+    last_help_call: Option<u32>,
+    help_interval: u32,
 }
 
+/// A hit unit asking idle allies near it for help against its attacker.
+#[derive(Clone, Copy)]
+struct HelpCall {
+    victim: Entity,
+    side: Side,
+    position: Vec2,
+    radius: f32,
+    attacker: Entity,
+}
+
+type OrdersQuery<'a> = (
+    Entity,
+    &'a Side,
+    &'a Transform,
+    &'a Radius,
+    &'a Weapon,
+    &'a Awareness,
+    &'a mut Order,
+    &'a mut Target,
+    &'a mut Home,
+    &'a mut Settled,
+    &'a mut LastHelpCall,
+);
+
 fn resolve_orders(
-    mut units: Query<(
-        Entity,
-        &Side,
-        &Transform,
-        &Radius,
-        &Weapon,
-        &Awareness,
-        &mut Order,
-        &mut Target,
-        &mut Home,
-    )>,
+    mut units: Query<OrdersQuery>,
     mut hits: ResMut<HitLog>,
+    scenario: Res<ActiveScenario>,
+    episode: Res<EpisodeState>,
     mut seen: Local<Vec<Seen>>,
+    mut calls: Local<Vec<HelpCall>>,
 ) {
+    let mechanics = scenario.0.mechanics;
+    let now = episode.game_loop;
     seen.clear();
-    seen.extend(
-        units
-            .iter()
-            .map(|(entity, side, transform, radius, weapon, ..)| Seen {
+    seen.extend(units.iter().map(
+        |(
+            entity,
+            side,
+            transform,
+            radius,
+            weapon,
+            awareness,
+            order,
+            target,
+            _,
+            settled,
+            last_call,
+        )| {
+            Seen {
                 entity,
                 side: *side,
                 position: transform.translation.truncate(),
                 radius: radius.0,
                 armed: weapon.damage > 0.0,
-            }),
-    );
+                settled: settled
+                    .0
+                    .filter(|_| *order == Order::Idle && target.0.is_none()),
+                last_help_call: last_call.0,
+                help_interval: awareness.help_interval_loops,
+            }
+        },
+    ));
     seen.sort_unstable_by_key(|s| s.entity);
     let find = |e: Entity| {
         seen.binary_search_by_key(&e, |s| s.entity)
             .ok()
             .map(|i| seen[i])
     };
+    let enemy_of = |side: Side, e: Entity| find(e).filter(|a| a.side != side);
 
-    for (entity, side, transform, radius, weapon, awareness, mut order, mut target, mut home) in
-        &mut units
+    // Each victim of an enemy's hit calls for help, at most once per its interval (a
+    // victim that died of the hit still calls).
+    calls.clear();
+    if mechanics.call_for_help {
+        for hit in &hits.0 {
+            let ready = find(hit.victim).is_none_or(|v| {
+                v.last_help_call
+                    .is_none_or(|t| now.saturating_sub(t) >= v.help_interval)
+            });
+            let fresh = calls.iter().all(|c| c.victim != hit.victim);
+            if ready && fresh && enemy_of(hit.victim_side, hit.attacker).is_some() {
+                calls.push(HelpCall {
+                    victim: hit.victim,
+                    side: hit.victim_side,
+                    position: hit.victim_position,
+                    radius: hit.victim_radius,
+                    attacker: hit.attacker,
+                });
+            }
+        }
+    }
+
+    for (
+        entity,
+        side,
+        transform,
+        radius,
+        weapon,
+        awareness,
+        mut order,
+        mut target,
+        mut home,
+        mut settled,
+        mut last_call,
+    ) in &mut units
     {
-        let me = Seen {
-            entity,
-            side: *side,
-            position: transform.translation.truncate(),
-            radius: radius.0,
-            armed: weapon.damage > 0.0,
-        };
-        let current = target.0.and_then(find);
+        let me = find(entity).expect("every unit was seen");
+        let position = transform.translation.truncate();
+        let current = target.0.and_then(|t| enemy_of(*side, t));
         let in_weapon_range =
-            |t: &Seen| edge_distance(me.position, me.radius, t.position, t.radius) <= weapon.range;
-        // Best enemy within acquire range: armed ones first, then the nearest (ties: entity order).
-        let acquire = || {
+            |t: &Seen| edge_distance(position, radius.0, t.position, t.radius) <= weapon.range;
+        let scan_range = if mechanics.scan_range {
+            awareness.scan_range
+        } else {
+            weapon.range
+        };
+        // Best enemy within scan range: those that can fight back first, then the nearest
+        // (ties: entity order).
+        let scan = || {
             seen.iter()
                 .filter(|s| s.side != me.side)
-                .map(|s| {
-                    (
-                        s,
-                        edge_distance(me.position, me.radius, s.position, s.radius),
-                    )
-                })
-                .filter(|(_, d)| *d <= awareness.acquire_range)
+                .map(|s| (s, edge_distance(position, radius.0, s.position, s.radius)))
+                .filter(|(_, d)| *d <= scan_range)
                 .min_by(|(a, da), (b, db)| b.armed.cmp(&a.armed).then(da.total_cmp(db)))
                 .map(|(s, _)| s.entity)
         };
-        // An attacker of this unit or of an ally close by ("call for help").
-        let attacker = || {
-            hits.0.iter().find_map(|hit| {
-                let near = hit.victim == me.entity
-                    || (hit.victim_side == me.side
-                        && hit.victim_position.distance(me.position) <= awareness.help_radius);
-                let alive = find(hit.attacker).is_some_and(|a| a.side != me.side);
-                (near && alive).then_some(hit.attacker)
-            })
+        let attacked_by = || {
+            hits.0
+                .iter()
+                .filter(|hit| hit.victim == entity)
+                .find_map(|hit| enemy_of(*side, hit.attacker).map(|a| a.entity))
+        };
+        let called_by = || {
+            calls
+                .iter()
+                .filter(|c| c.side == me.side && c.victim != entity)
+                .filter(|c| {
+                    edge_distance(position, radius.0, c.position, c.radius) <= awareness.help_radius
+                })
+                .find_map(|c| enemy_of(*side, c.attacker).map(|a| a.entity))
+        };
+        // A unit sent to `goal` is there, or touches a unit that already stopped at it.
+        let reached = |goal: Vec2| {
+            arrived(position, radius.0, goal)
+                || seen.iter().any(|s| {
+                    s.side == me.side
+                        && s.entity != entity
+                        && s.settled == Some(goal)
+                        && edge_distance(position, radius.0, s.position, s.radius) <= ARRIVAL_SLACK
+                })
         };
 
-        let (next_order, next_target) = match *order {
+        let (next_order, next_target, rest_at) = match *order {
             Order::AttackUnit(t) => match find(t) {
-                Some(_) if t != entity => (Order::AttackUnit(t), Some(t)),
-                _ => (Order::Idle, None),
+                Some(_) if t != entity => (Order::AttackUnit(t), Some(t), None),
+                _ => (Order::Idle, None, Some(None)),
             },
             Order::Move(goal) => {
-                if arrived(me.position, me.radius, goal) {
-                    (Order::Idle, None)
+                if reached(goal) {
+                    (Order::Idle, None, Some(Some(goal)))
                 } else {
-                    (Order::Move(goal), None)
+                    (Order::Move(goal), None, None)
                 }
             }
             Order::AttackMove(goal) => {
-                let keep = current
-                    .filter(|t| t.side != me.side && in_weapon_range(t))
-                    .map(|t| t.entity);
-                let chosen = keep.or_else(acquire).or_else(attacker);
-                if chosen.is_none() && arrived(me.position, me.radius, goal) {
-                    (Order::Idle, None)
+                let chosen = current
+                    .filter(in_weapon_range)
+                    .map(|t| t.entity)
+                    .or_else(scan)
+                    .or_else(attacked_by);
+                if chosen.is_none() && reached(goal) {
+                    (Order::Idle, None, Some(Some(goal)))
                 } else {
-                    (Order::AttackMove(goal), chosen)
+                    (Order::AttackMove(goal), chosen, None)
                 }
             }
-            Order::Idle => {
-                if current.is_some() && me.position.distance(home.0) > awareness.leash {
-                    // Chased too far: give up and walk back, as SC2 units leash.
-                    (Order::Move(home.0), None)
-                } else {
-                    let keep = current.filter(|t| t.side != me.side);
-                    let chosen = keep
-                        .filter(|t| in_weapon_range(t))
+            Order::Idle => match current {
+                Some(t) if mechanics.leash && t.position.distance(home.0) > awareness.leash => {
+                    // Chased too far: give up and walk back, ignoring enemies, as SC2 units leash.
+                    (Order::Move(home.0), None, None)
+                }
+                _ => {
+                    let chosen = current
+                        .filter(|t| t.armed && in_weapon_range(t))
                         .map(|t| t.entity)
-                        .or_else(acquire)
-                        .or_else(|| keep.map(|t| t.entity))
-                        .or_else(attacker);
-                    if chosen.is_none() {
-                        home.0 = me.position;
-                    }
-                    (Order::Idle, chosen)
+                        .or_else(scan)
+                        .or_else(attacked_by)
+                        .or_else(|| current.map(|t| t.entity))
+                        .or_else(called_by);
+                    (Order::Idle, chosen, None)
                 }
-            }
+            },
         };
+        // An order that ended leaves the unit at rest where it is.
+        if let Some(point) = rest_at {
+            home.0 = position;
+            settled.set_if_neq(Settled(point));
+        } else if next_order != Order::Idle || next_target.is_some() {
+            settled.set_if_neq(Settled(None));
+        }
+        if calls.iter().any(|c| c.victim == entity) {
+            last_call.0 = Some(now);
+        }
         order.set_if_neq(next_order);
         target.set_if_neq(Target(next_target));
     }

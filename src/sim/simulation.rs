@@ -11,6 +11,7 @@ use super::components::*;
 use bevy_rapier2d::plugin::context::RapierRigidBodySet;
 
 use super::episode::{ActiveScenario, EpisodeState, EpisodeStatus, SimRng, unit_bundle};
+use super::orders::group_goals_on_map;
 use super::{
     BuiltInOpponentPlugin, EpisodeStart, SimulationPlugins, despawn_all, run_game_loop,
     start_headless,
@@ -167,6 +168,46 @@ impl Simulation {
             .get_mut::<Order>(unit)
             .ok_or(OrderError::NoSuchUnit(unit))?;
         *current = order;
+        Ok(())
+    }
+
+    /// One order given to all of `units` at once, as SC2 treats a command to a selection:
+    /// a point order keeps a compact group's formation (see [`group_goals`](super::group_goals)), an
+    /// AttackUnit is the same target for all (a unit never attacks itself: it is left
+    /// out). Checked whole first: an error changes nothing.
+    pub fn order_group(&mut self, units: &[Entity], order: Order) -> Result<(), OrderError> {
+        let mut circles = Vec::with_capacity(units.len());
+        for &unit in units {
+            let (Some(transform), Some(radius)) = (
+                self.world.get::<Transform>(unit),
+                self.world.get::<Radius>(unit),
+            ) else {
+                return Err(OrderError::NoSuchUnit(unit));
+            };
+            circles.push((transform.translation.truncate(), radius.0));
+        }
+        let orders: Vec<Order> = match order {
+            Order::Move(p) | Order::AttackMove(p) if !p.is_finite() => {
+                return Err(OrderError::BadPoint(p.x, p.y));
+            }
+            Order::Move(p) => group_goals_on_map(&circles, p, &self.scenario)
+                .into_iter()
+                .map(Order::Move)
+                .collect(),
+            Order::AttackMove(p) => group_goals_on_map(&circles, p, &self.scenario)
+                .into_iter()
+                .map(Order::AttackMove)
+                .collect(),
+            Order::AttackUnit(t) if self.world.get::<Side>(t).is_none() => {
+                return Err(OrderError::NoSuchTarget(t));
+            }
+            Order::AttackUnit(_) | Order::Idle => vec![order; units.len()],
+        };
+        for (&unit, order) in units.iter().zip(orders) {
+            if order != Order::AttackUnit(unit) {
+                self.order(unit, order)?;
+            }
+        }
         Ok(())
     }
 

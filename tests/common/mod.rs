@@ -14,7 +14,11 @@ pub fn unit(name: &str) -> UnitType {
 
 /// An empty field of `scenario_name`, no built-in opponent, a long time limit.
 pub fn empty_field(scenario_name: &str, seed: u64) -> Simulation {
-    let mut s = scenario(scenario_name);
+    empty_field_of(scenario(scenario_name), seed)
+}
+
+/// [`empty_field`] of a scenario built by the test (e.g. with a mechanic switched off).
+pub fn empty_field_of(mut s: Scenario, seed: u64) -> Simulation {
     s.time_limit_s = 600.0;
     let mut sim = Simulation::with_options(
         s,
