@@ -128,6 +128,15 @@ fn pixel(env: &Env, p: Vec2) -> Point {
     Point::new(x as u32, y as u32)
 }
 
+fn order_of(env: &mut Env, unit: bevy::prelude::Entity) -> Order {
+    env.simulation()
+        .units()
+        .into_iter()
+        .find(|u| u.entity == unit)
+        .unwrap()
+        .order
+}
+
 fn selected(env: &mut Env, own: &[bevy::prelude::Entity]) -> Vec<bool> {
     let units = env.simulation().units();
     own.iter()
@@ -193,14 +202,6 @@ fn attack_and_move_orders_from_clicks() {
         pixel(&env, Vec2::new(4.5, 7.5)),
     ))
     .unwrap();
-    let order_of = |env: &mut Env, e| {
-        env.simulation()
-            .units()
-            .into_iter()
-            .find(|u| u.entity == e)
-            .unwrap()
-            .order
-    };
 
     // On an enemy's pixel: attack that unit.
     let enemy_at = env
@@ -249,14 +250,6 @@ fn attack_and_move_orders_from_clicks() {
 #[test]
 fn orders_to_the_selection_are_group_orders() {
     let (mut env, own, enemy) = three_marines();
-    let order_of = |env: &mut Env, e| {
-        env.simulation()
-            .units()
-            .into_iter()
-            .find(|u| u.entity == e)
-            .unwrap()
-            .order
-    };
     // The three Marines fit in SC2's 6 x 6 box, so each keeps its offset from the group's
     // centre; on a unit, all attack that one unit.
     env.step(&Action::select_army()).unwrap();
