@@ -9,6 +9,7 @@
 //! - [`eval`]: score tables of players on scenarios.
 //! - [`experiment`]: experiment files, their jobs (here or on a cluster) and reports.
 //! - [`bench`]: simulation and environment benchmarks.
+//! - [`fuzz`]: random and malformed actions with the invariants checked after every step.
 //! - [`recording`]: episode files that replay bit-exactly.
 //! - `viewer` (feature `viewer`): the windowed viewer (`watch`, `replay`).
 
@@ -17,6 +18,7 @@ pub mod bench;
 pub mod env;
 pub mod eval;
 pub mod experiment;
+pub mod fuzz;
 pub mod players;
 pub mod recording;
 pub mod scenario;

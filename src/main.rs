@@ -7,7 +7,9 @@ use clap::{Args, Parser, Subcommand};
 use skirmish::agent::{DeviceChoice, Model, TrainConfig, TrainOptions, Trainer, device};
 use skirmish::players::Scripted;
 use skirmish::recording::{Recording, ScenarioSource};
-use skirmish::scenario::{Mechanic, Scenario, UnitTypes, expand_all, resolve_scenario};
+use skirmish::scenario::{
+    Mechanic, SHIPPED_SCENARIOS, Scenario, UnitTypes, expand_all, resolve_scenario,
+};
 use skirmish::sim::{EpisodeStatus, Outcome, Simulation};
 
 /// StarCraft II-style combat micro for deep RL, without StarCraft II.
@@ -237,6 +239,26 @@ enum BenchCommand {
     Env(BenchArgs),
     /// Training speed: acting and learning together, for a preset.
     Train(BenchTrainArgs),
+    /// Random and malformed actions on every scenario, invariants checked after each step.
+    Fuzz(BenchFuzzArgs),
+}
+
+#[derive(Args)]
+struct BenchFuzzArgs {
+    /// Scenario file(s) or shipped name(s); `shipped`: every shipped scenario.
+    #[arg(long, value_delimiter = ',', default_value = "shipped")]
+    scenario: Vec<String>,
+    /// Actions in total, split evenly over the scenarios.
+    #[arg(long, default_value_t = 1_000_000, value_parser = clap::value_parser!(u64).range(1..))]
+    actions: u64,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Worker threads (default: all cores); one scenario per task.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Print one JSON object per scenario instead of text.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -370,6 +392,52 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Watch(args) => watch(args, unit_types),
         Command::Replay(args) => replay(args, unit_types),
+        Command::Bench(BenchCommand::Fuzz(args)) => {
+            let names: Vec<String> = if args.scenario == ["shipped"] {
+                SHIPPED_SCENARIOS
+                    .iter()
+                    .map(|(n, _)| n.to_string())
+                    .collect()
+            } else {
+                expand_all(&args.scenario)
+            };
+            let scenarios = names
+                .iter()
+                .map(|n| load(n))
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            let each = args.actions.div_ceil(scenarios.len() as u64);
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads(args.threads)?)
+                .build()?;
+            let start = std::time::Instant::now();
+            let reports: Vec<_> = pool.install(|| {
+                use rayon::prelude::*;
+                scenarios
+                    .par_iter()
+                    .map(|s| skirmish::fuzz::fuzz(s, each, args.seed))
+                    .collect()
+            });
+            let seconds = start.elapsed().as_secs_f64();
+            let mut total = 0;
+            for report in reports {
+                let report = report?;
+                total += report.actions;
+                if args.json {
+                    println!("{}", serde_json::to_string(&report)?);
+                } else {
+                    println!(
+                        "{}: {} actions ({} rejected), {} episodes: every invariant held",
+                        report.scenario, report.actions, report.rejected, report.episodes
+                    );
+                }
+            }
+            eprintln!(
+                "{total} actions in {seconds:.1} s ({:.0} actions/s), seed {}",
+                total as f64 / seconds,
+                args.seed
+            );
+            Ok(())
+        }
         Command::Bench(BenchCommand::Env(args)) => {
             args.check()?;
             let report =
