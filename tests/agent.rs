@@ -459,9 +459,7 @@ fn wgpu_and_cpu_agree_on_a_tiny_network() {
     let (gpu, line) = match skirmish::agent::device::select(skirmish::agent::DeviceChoice::Wgpu) {
         Ok(found) => found,
         Err(e) => {
-            eprintln!(
-                "SKIPPED: no wgpu adapter on this machine ({e}); install mesa-vulkan-drivers"
-            );
+            common::skip_without_vulkan("wgpu_and_cpu_agree_on_a_tiny_network", &e.to_string());
             return;
         }
     };

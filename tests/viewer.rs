@@ -84,7 +84,25 @@ fn screenshot_shows_units_background_and_damage() {
     let mut config = DriverConfig::new(source, Agent::Scripted(Scripted::Na.player(0)));
     config.env = Some(Env::from_simulation(sim));
     config.paused = true;
-    let mut view = Offscreen::new(Driver::new(config).unwrap());
+    let driver = Driver::new(config).unwrap();
+    // bevy_render panics when no adapter exists: that alone is a skip, not a failure.
+    let mut view = match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        Offscreen::new(driver)
+    })) {
+        Ok(view) => view,
+        Err(panic) => {
+            let message = panic
+                .downcast_ref::<String>()
+                .map(String::as_str)
+                .or_else(|| panic.downcast_ref::<&str>().copied())
+                .unwrap_or("");
+            if !message.contains("Unable to find a GPU") {
+                std::panic::resume_unwind(panic);
+            }
+            common::skip_without_vulkan("screenshot_shows_units_background_and_damage", message);
+            return;
+        }
+    };
     view.driver().show_next_frame();
     let before = view.capture().unwrap();
     let path = keep(&before, "viewer-before.png");

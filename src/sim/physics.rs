@@ -132,16 +132,26 @@ fn push_to_rapier(
 }
 
 /// Positions after the step, written only where they changed (so that change detection
-/// means something).
+/// means something). A unit's centre never leaves the map: a crowd pressing into an edge
+/// can squeeze a body deeper into the wall than one solver iteration undoes (the action
+/// fuzzer found a Stalker's centre 0.11 beyond the edge on 32s), so it is put back on it.
 fn pull_from_rapier(
-    rigid_bodies: Single<&RapierRigidBodySet>,
+    mut rigid_bodies: Single<&mut RapierRigidBodySet>,
+    scenario: Res<ActiveScenario>,
     mut units: Query<(&RapierRigidBodyHandle, &mut Transform)>,
 ) {
+    let map = Vec2::new(scenario.0.map_width, scenario.0.map_height);
     for (handle, mut transform) in &mut units {
         let Some(body) = rigid_bodies.bodies.get(handle.0) else {
             continue;
         };
-        let position = body.translation();
+        let mut position = body.translation();
+        if !(position.cmpge(Vec2::ZERO).all() && position.cmple(map).all()) {
+            position = position.clamp(Vec2::ZERO, map);
+            if let Some(body) = rigid_bodies.bodies.get_mut(handle.0) {
+                body.set_translation(position, true);
+            }
+        }
         if transform.translation.truncate() != position {
             transform.translation.x = position.x;
             transform.translation.y = position.y;

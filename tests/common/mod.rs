@@ -30,3 +30,14 @@ pub fn empty_field_of(mut s: Scenario, seed: u64) -> Simulation {
     sim.clear_units();
     sim
 }
+
+/// For a test that needs a Vulkan adapter (a GPU's, or Mesa's lavapipe) it could not find:
+/// says plainly that it skipped and what to install, or fails where one is required
+/// (`.ci/run` sets SKIRMISH_REQUIRE_VULKAN, so CI always runs these tests for real).
+pub fn skip_without_vulkan(test: &str, why: &str) {
+    let advice = "install mesa-vulkan-drivers libvulkan1 (Mesa's lavapipe) or a GPU driver";
+    if std::env::var_os("SKIRMISH_REQUIRE_VULKAN").is_some() {
+        panic!("{test}: no Vulkan adapter ({why}) but SKIRMISH_REQUIRE_VULKAN is set; {advice}");
+    }
+    eprintln!("SKIPPED {test}: no Vulkan adapter ({why}); {advice}");
+}
