@@ -90,6 +90,10 @@ struct EpisodeTally {
     functions: [u32; FunctionId::ALL.len()],
     q_sum: f64,
     q_steps: u32,
+    /// Losses of the learner updates made while this episode ran (every lane's episode
+    /// shares them: one learner serves all).
+    loss_sum: f64,
+    loss_updates: u32,
 }
 
 struct Lane {
@@ -112,7 +116,6 @@ pub struct Trainer {
     env_steps: u64,
     episodes: u64,
     updates: u64,
-    losses: (f64, u32),
     /// Envs created so far (each new one gets a seed of its own).
     envs_made: u64,
     metrics: Option<csv::Writer<std::fs::File>>,
@@ -210,7 +213,6 @@ impl Trainer {
             env_steps: 0,
             episodes: 0,
             updates: 0,
-            losses: (0.0, 0),
             envs_made,
             metrics,
             recent_scores: Default::default(),
@@ -323,7 +325,6 @@ impl Trainer {
     fn finish_episode(&mut self, i: usize, outcome: Outcome, epsilon: f64) -> EpisodeRecord {
         self.episodes += 1;
         let tally = std::mem::take(&mut self.lanes[i].tally);
-        let (loss_sum, loss_n) = std::mem::take(&mut self.losses);
         let share = |f: FunctionId| {
             let index = FunctionId::ALL
                 .iter()
@@ -349,7 +350,8 @@ impl Trainer {
             length: tally.length,
             units: self.lanes[i].units,
             epsilon,
-            mean_loss: (loss_n > 0).then(|| (loss_sum / loss_n as f64) as f32),
+            mean_loss: (tally.loss_updates > 0)
+                .then(|| (tally.loss_sum / tally.loss_updates as f64) as f32),
             mean_q: (tally.q_steps > 0).then(|| (tally.q_sum / tally.q_steps as f64) as f32),
             no_op: share(FunctionId::NoOp),
             select_rect: share(FunctionId::SelectRect),
@@ -398,8 +400,10 @@ impl Trainer {
                 self.updates
             );
             self.memory.update_priorities(&sample.indices, &result.td);
-            self.losses.0 += result.loss as f64;
-            self.losses.1 += 1;
+            for lane in &mut self.lanes {
+                lane.tally.loss_sum += result.loss as f64;
+                lane.tally.loss_updates += 1;
+            }
             self.updates += 1;
         }
         if now / learning.target_update > before / learning.target_update {
