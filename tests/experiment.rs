@@ -186,9 +186,14 @@ fn tiny_experiment_runs_resumes_and_emits_equivalent_jobs() {
     .unwrap();
     assert_eq!(selection["scenarios"], serde_json::json!(["8m"]));
     let candidates = selection["candidates"].as_array().unwrap();
+    // The best score; among equal scores the first candidate (the selection's stable sort).
+    let top = candidates
+        .iter()
+        .map(|c| c[1].as_f64().unwrap())
+        .fold(f64::NEG_INFINITY, f64::max);
     let best = candidates
         .iter()
-        .max_by(|a, b| a[1].as_f64().unwrap().total_cmp(&b[1].as_f64().unwrap()))
+        .find(|c| c[1].as_f64().unwrap() == top)
         .unwrap()[0]
         .clone();
     assert_eq!(
