@@ -1,7 +1,10 @@
 //! `eval --compare`: reference tables, their errors, the comparison, and the binary end to end.
 
 use std::path::PathBuf;
-use std::process::Command;
+
+mod common;
+
+use common::run_binary;
 
 use skirmish::eval::{Comparison, EvalRow, ReferenceTable};
 
@@ -251,19 +254,6 @@ fn malformed_files_name_the_file_line_and_column() {
     );
 }
 
-fn skirmish(args: &[&str]) -> (bool, String, String) {
-    let output = Command::new(env!("CARGO_BIN_EXE_skirmish"))
-        .args(args)
-        .env("RAYON_NUM_THREADS", "2")
-        .output()
-        .expect("the binary runs");
-    (
-        output.status.success(),
-        String::from_utf8_lossy(&output.stdout).into_owned(),
-        String::from_utf8_lossy(&output.stderr).into_owned(),
-    )
-}
-
 #[test]
 fn eval_compare_end_to_end() {
     let dir = std::env::temp_dir().join(format!("skirmish-compare-{}", std::process::id()));
@@ -276,7 +266,7 @@ fn eval_compare_end_to_end() {
     )
     .unwrap();
     let json = dir.join("rows.json");
-    let (ok, stdout, stderr) = skirmish(&[
+    let (ok, stdout, stderr) = run_binary(&[
         "eval",
         "--player",
         "na,awn",
@@ -337,7 +327,7 @@ fn eval_compare_end_to_end() {
     let other = dir.join("only-32z.csv");
     std::fs::write(&other, "scenario,na,awn\n32z,0.1,0.0\n").unwrap();
     let start = std::time::Instant::now();
-    let (ok, stdout, stderr) = skirmish(&[
+    let (ok, stdout, stderr) = run_binary(&[
         "eval",
         "--player",
         "na,awn",
@@ -357,7 +347,7 @@ fn eval_compare_end_to_end() {
 
     // A malformed one too.
     std::fs::write(&other, "scenario,na\n4m,zero\n").unwrap();
-    let (ok, _, stderr) = skirmish(&[
+    let (ok, _, stderr) = run_binary(&[
         "eval",
         "--player",
         "na",

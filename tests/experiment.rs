@@ -4,6 +4,10 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod common;
+
+use common::run_binary;
+
 const EXPERIMENT: &str = r#"
 name = "tiny"
 description = "A smoke experiment for the tests."
@@ -48,19 +52,6 @@ fn tempdir(name: &str) -> PathBuf {
     dir
 }
 
-fn skirmish(args: &[&str]) -> (bool, String, String) {
-    let output = Command::new(env!("CARGO_BIN_EXE_skirmish"))
-        .args(args)
-        .env("RAYON_NUM_THREADS", "2")
-        .output()
-        .expect("the binary runs");
-    (
-        output.status.success(),
-        String::from_utf8_lossy(&output.stdout).into_owned(),
-        String::from_utf8_lossy(&output.stderr).into_owned(),
-    )
-}
-
 /// Every file under `dir` (relative path, contents), in a stable order.
 fn files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
     let mut out = Vec::new();
@@ -101,7 +92,7 @@ fn tiny_experiment_runs_resumes_and_emits_equivalent_jobs() {
     let direct = root.join("direct");
     let (file_arg, direct_arg) = (file.to_str().unwrap(), direct.to_str().unwrap());
 
-    let (ok, stdout, stderr) = skirmish(&[
+    let (ok, stdout, stderr) = run_binary(&[
         "experiment",
         file_arg,
         "--out",
@@ -222,7 +213,7 @@ fn tiny_experiment_runs_resumes_and_emits_equivalent_jobs() {
 
     // Rerunning trains nothing and writes the identical report.
     let before = files(&direct);
-    let (ok, _, stderr) = skirmish(&[
+    let (ok, _, stderr) = run_binary(&[
         "experiment",
         file_arg,
         "--out",
@@ -251,7 +242,7 @@ fn tiny_experiment_runs_resumes_and_emits_equivalent_jobs() {
     // The emitted job lines, run in order by a plain shell loop, make the same folders.
     let emitted = root.join("emitted");
     let jobs_dir = root.join("jobs");
-    let (ok, _, stderr) = skirmish(&[
+    let (ok, _, stderr) = run_binary(&[
         "experiment",
         file_arg,
         "--out",
@@ -288,7 +279,7 @@ fn tiny_experiment_runs_resumes_and_emits_equivalent_jobs() {
         "{}",
         String::from_utf8_lossy(&status.stderr)
     );
-    let (ok, _, stderr) = skirmish(&[
+    let (ok, _, stderr) = run_binary(&[
         "experiment",
         file_arg,
         "--out",
@@ -355,7 +346,7 @@ fn malformed_experiment_files_name_file_line_and_field() {
     for (i, (text, line, field)) in cases.iter().enumerate() {
         let file = root.join(format!("bad{i}.toml"));
         std::fs::write(&file, text).unwrap();
-        let (ok, _, stderr) = skirmish(&[
+        let (ok, _, stderr) = run_binary(&[
             "experiment",
             file.to_str().unwrap(),
             "--emit-jobs",

@@ -41,3 +41,17 @@ pub fn skip_without_vulkan(test: &str, why: &str) {
     }
     eprintln!("SKIPPED {test}: no Vulkan adapter ({why}); {advice}");
 }
+
+/// Runs the `skirmish` binary: (success, stdout, stderr).
+pub fn run_binary(args: &[&str]) -> (bool, String, String) {
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_skirmish"))
+        .args(args)
+        .env("RAYON_NUM_THREADS", "2")
+        .output()
+        .expect("the binary runs");
+    (
+        output.status.success(),
+        String::from_utf8_lossy(&output.stdout).into_owned(),
+        String::from_utf8_lossy(&output.stderr).into_owned(),
+    )
+}
