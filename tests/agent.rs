@@ -9,11 +9,13 @@ use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 
 use skirmish::agent::action::{ComponentAction, masked_argmax};
-use skirmish::agent::config::{LossFormula, TrainConfig};
-use skirmish::agent::learner::{Learner, LossInputs, component_loss, state_batch};
+use skirmish::agent::batch::state_batch;
+use skirmish::agent::config::{LossFormula, ScreenHeads, Selection, TrainConfig};
+use skirmish::agent::greedy::{GreedyRule, QRow, best_index, first_of_ties};
+use skirmish::agent::learner::{Learner, LossInputs, component_loss};
 use skirmish::agent::network::{QNetwork, scale_gradient};
-use skirmish::agent::policy::{InputSpec, Policy, random_decision};
-use skirmish::agent::replay::{PriorityConfig, ReplayMemory, SumTree, Transition};
+use skirmish::agent::policy::{InputSpec, Policy, random_action};
+use skirmish::agent::replay::{NStepBuffer, PriorityConfig, ReplayMemory, SumTree, Transition};
 use skirmish::agent::run::{self, Model};
 use skirmish::agent::{TrainOptions, Trainer};
 use skirmish::env::{Env, SparseState};
@@ -204,21 +206,27 @@ fn loss_formulas_match_hand_computed_values() {
     // Transition 0: y = 1 + 0.5 * (2 + 4) / 2 = 2.5; transition 1 (terminal): y = 2.
     let cases = [
         (
+            // Residuals 0: (2.5 - 1, 2.5 - 2, 2.5 - 3) at w 0.5; 1: (2 - 0.5, 2 - 4) at w 1,
+            // screen2 unused. Each component: the mean of w Huber over the transitions
+            // that use it (function and screen: both; screen2: transition 0 alone).
             LossFormula::AvgYComparedToComponents,
-            // 0: w 0.5 on (2.5 - 1, 2.5 - 2, 2.5 - 3); 1: (2 - 0.5, 2 - 4), screen2 masked.
-            (huber(0.75) + huber(0.25) + huber(-0.25) + huber(1.5) + huber(-2.0)) / 2.0,
+            (0.5 * huber(1.5) + huber(1.5)) / 2.0
+                + (0.5 * huber(0.5) + huber(-2.0)) / 2.0
+                + 0.5 * huber(-0.5),
             vec![(1.5 + 0.5 + 0.5) / 3.0, (1.5 + 2.0) / 2.0],
         ),
         (
+            // 0: mean Q = 2, residual 0.5 at w 0.5; 1: mean Q over used = 2.25, -0.25.
             LossFormula::AvgYComparedToAvgPrediction,
-            // 0: mean Q = 2, 0.5 * (2.5 - 2); 1: mean Q over used = 2.25, 2 - 2.25.
-            (huber(0.25) + huber(-0.25)) / 2.0,
+            (0.5 * huber(0.5) + huber(-0.25)) / 2.0,
             vec![(1.5 + 0.5 + 0.5) / 3.0, (1.5 + 2.0) / 2.0],
         ),
         (
-            LossFormula::PairwiseComponentComparison,
             // 0: y_d = 1 + 0.5 q'_d = (2, 3, 51); 1: y_d = 2 (terminal).
-            (huber(0.5) + huber(0.5) + huber(24.0) + huber(1.5) + huber(-2.0)) / 2.0,
+            LossFormula::PairwiseComponentComparison,
+            (0.5 * huber(1.0) + huber(1.5)) / 2.0
+                + (0.5 * huber(1.0) + huber(-2.0)) / 2.0
+                + 0.5 * huber(48.0),
             vec![(1.0 + 1.0 + 48.0) / 3.0, (1.5 + 2.0) / 2.0],
         ),
     ];
@@ -249,9 +257,9 @@ fn masked_argmax_never_picks_an_unavailable_function() {
             .map(|i| ((i * 7 + bits as usize) % 5) as f32)
             .collect();
         assert!(bits & (1 << masked_argmax(&q, bits)) != 0);
-        let random = random_decision(bits, 8, &mut rng);
-        assert!(bits & (1 << random.action.function) != 0);
-        assert!(random.action.screen < 64 && random.action.screen2 < 64);
+        let random = random_action(bits, 8, &mut rng);
+        assert!(bits & (1 << random.function) != 0);
+        assert!(random.screen < 64 && random.screen2 < 64);
     }
 }
 
@@ -264,6 +272,16 @@ fn gradient_scaling_passes_values_and_scales_gradients() {
     assert_eq!(values(y.clone().inner()), vec![1.0, -2.0, 3.0]);
     let grads = (y * 2.0).sum().backward();
     assert_eq!(values(x.grad(&grads).unwrap()), vec![0.5, 0.5, 0.5]);
+}
+
+/// The reference's greedy rule (function head, one shared screen head), one network.
+fn reference_policy(network: &QNetwork, input: &InputSpec) -> Policy {
+    let rule = GreedyRule {
+        selection: Selection::FunctionHead,
+        heads: ScreenHeads::Shared,
+        pixels: input.size * input.size,
+    };
+    Policy::new(network, None, input.clone(), rule)
 }
 
 fn tiny_input(scenario: &skirmish::scenario::Scenario) -> InputSpec {
@@ -298,17 +316,23 @@ fn dueling_heads_have_the_component_shapes() {
     let device = Device::flex();
     let network = QNetwork::new(&TrainConfig::tiny().network, input.channels, &device, 0);
     let states = observed_states(&input, 3);
-    let x = state_batch(
-        states.iter(),
-        &input.features,
-        input.channels,
-        input.size,
-        &device,
-    );
-    let q = network.forward(x);
+    let q = network.forward(state_batch(states.iter(), &input, &device));
+    let pixels = input.size * input.size;
     assert_eq!(q.components[0].dims(), [3, 5]);
-    assert_eq!(q.components[1].dims(), [3, input.size * input.size]);
-    assert_eq!(q.components[2].dims(), [3, input.size * input.size]);
+    assert_eq!(q.components[1].dims(), [3, pixels]);
+    assert_eq!(q.components[2].dims(), [3, pixels]);
+    let mut per_function = TrainConfig::tiny().network;
+    per_function.screen_heads = ScreenHeads::PerFunction;
+    let network = QNetwork::new(&per_function, input.channels, &device, 0);
+    let q = network.forward(state_batch(states.iter(), &input, &device));
+    assert_eq!(q.components[1].dims(), [3, 3 * pixels], "select_rect, attack, move");
+    // Each head is its own dueling combination: its advantages average to V.
+    let screen = values(q.components[1].clone());
+    let head_means: Vec<f32> = screen[..3 * pixels]
+        .chunks(pixels)
+        .map(|h| h.iter().sum::<f32>() / pixels as f32)
+        .collect();
+    assert!(close(head_means[0], head_means[1], 1e-4) && close(head_means[1], head_means[2], 1e-4));
 }
 
 #[test]
@@ -322,6 +346,7 @@ fn target_copy_and_checkpoint_round_trip_keep_q_values() {
     let mut learner = Learner::new(
         network,
         config.learning.clone(),
+        config.network.screen_heads,
         device.clone(),
         input.clone(),
     );
@@ -346,7 +371,7 @@ fn target_copy_and_checkpoint_round_trip_keep_q_values() {
         .collect();
     let refs: Vec<&Transition> = batch.iter().collect();
     let probe: Vec<&SparseState> = states.iter().map(|s| &**s).collect();
-    let q_of = |net: &QNetwork| Policy::new(net, input.clone()).q_values(&probe);
+    let q_of = |net: &QNetwork| reference_policy(net, &input).q_values(&probe);
     let before = q_of(&learner.online);
     for _ in 0..3 {
         let result = learner.learn(&refs, &vec![1.0; refs.len()]);
@@ -367,6 +392,7 @@ fn target_copy_and_checkpoint_round_trip_keep_q_values() {
     run::save_checkpoint(
         &dir,
         &learner.online,
+        &learner.target,
         &run::CheckpointInfo {
             env_steps: 1,
             episodes: 0,
@@ -471,8 +497,8 @@ fn wgpu_and_cpu_agree_on_a_tiny_network() {
     let on_gpu = burn::module::Module::to_device(network.clone(), &gpu);
     let states = observed_states(&input, 4);
     let probe: Vec<&SparseState> = states.iter().collect();
-    let a = Policy::new(&network, input.clone()).q_values(&probe);
-    let b = Policy::new(&on_gpu, input.clone()).q_values(&probe);
+    let a = reference_policy(&network, &input).q_values(&probe);
+    let b = reference_policy(&on_gpu, &input).q_values(&probe);
     for (ra, rb) in a.iter().zip(&b) {
         for (ca, cb) in ra.iter().zip(rb) {
             for (x, y) in ca.iter().zip(cb) {
@@ -482,43 +508,45 @@ fn wgpu_and_cpu_agree_on_a_tiny_network() {
     }
 }
 
-#[test]
-fn the_learner_finds_the_best_function_and_pixel_of_a_contextual_bandit() {
-    let _turn = serial();
-    // One-step episodes on real observations: select_army pays 1, attack_screen pays 2 at
-    // one pixel and 0.2 elsewhere, the rest 0. Gradient steps must rank them.
+/// One-step episodes on real observations: select_army pays 1, attack_screen pays 2 at
+/// one pixel and 0.2 elsewhere, the rest 0, on off-policy data in which attacks and the
+/// paying pixel are over-represented; then `learner`'s greedy action in two states.
+fn contextual_bandit(config: &TrainConfig) -> Vec<ComponentAction> {
     let scenario = common::scenario("4m");
     let input = tiny_input(&scenario);
-    let config = TrainConfig::tiny();
     let device = Device::flex().autodiff();
     let network = QNetwork::new(&config.network, input.channels, &device, 3);
-    let mut learner = Learner::new(network, config.learning.clone(), device, input.clone());
+    let mut learner = Learner::new(
+        network,
+        config.learning.clone(),
+        config.network.screen_heads,
+        device,
+        input.clone(),
+    );
     let states: Vec<Arc<SparseState>> = observed_states(&input, 20)
         .into_iter()
         .map(Arc::new)
         .collect();
     let mut rng = Pcg64Mcg::seed_from_u64(0);
-    let goal = 10u32;
     let pixels = (input.size * input.size) as u32;
     for _ in 0..400 {
         let batch: Vec<Transition> = (0..32)
             .map(|_| {
                 use rand::RngExt;
                 let state = states[rng.random_range(0..states.len())].clone();
-                // Off-policy data: attacks, and the paying pixel, over-represented.
                 let function = if rng.random_bool(0.5) {
                     3
                 } else {
                     rng.random_range(0..5u8)
                 };
                 let screen = if rng.random_bool(0.25) {
-                    goal
+                    BANDIT_GOAL
                 } else {
                     rng.random_range(0..pixels)
                 };
                 let reward = match function {
                     2 => 1.0,
-                    3 if screen == goal => 2.0,
+                    3 if screen == BANDIT_GOAL => 2.0,
                     3 => 0.2,
                     _ => 0.0,
                 };
@@ -537,27 +565,153 @@ fn the_learner_finds_the_best_function_and_pixel_of_a_contextual_bandit() {
             })
             .collect();
         let refs: Vec<&Transition> = batch.iter().collect();
-        assert!(
-            learner
-                .learn(&refs, &vec![1.0; refs.len()])
-                .loss
-                .is_finite()
-        );
+        let loss = learner.learn(&refs, &vec![1.0; refs.len()]).loss;
+        assert!(loss.is_finite());
     }
-    let policy = Policy::new(&learner.online, input.clone());
-    for q in policy.q_values(&[&*states[0], &*states[7]]) {
-        assert_eq!(
-            skirmish::agent::action::argmax(&q[0]),
-            2,
-            "select_army: {:?}",
-            q[0]
-        );
-        assert!(close(q[0][2], 1.0, 0.15), "Q(select_army) {}", q[0][2]);
-        assert_eq!(
-            skirmish::agent::action::argmax(&q[1]),
-            goal as usize,
-            "the paying pixel"
-        );
+    learner.update_target();
+    let policy = Policy::new(&learner.online, Some(&learner.target), input, learner.rule());
+    policy
+        .greedy(&[&*states[0], &*states[7]], &[0b11111, 0b11111])
+        .into_iter()
+        .map(|(greedy, _)| greedy.action)
+        .collect()
+}
+
+const BANDIT_GOAL: u32 = 10;
+
+#[test]
+fn the_learner_finds_that_attacking_the_paying_pixel_beats_selecting() {
+    let _turn = serial();
+    // Attack at the goal (2.0) beats select_army (1.0) once each function is scored by
+    // its own components and the attack pixel has a head of its own.
+    let mut config = TrainConfig::tiny();
+    config.learning.selection = Selection::Joint;
+    config.network.screen_heads = ScreenHeads::PerFunction;
+    for action in contextual_bandit(&config) {
+        assert_eq!(action.function, 3, "attack_screen: {action:?}");
+        assert_eq!(action.screen, BANDIT_GOAL, "the paying pixel");
+    }
+}
+
+#[test]
+fn the_reference_rule_prefers_selecting_in_the_bandit_the_no_op_fixed_point() {
+    let _turn = serial();
+    // The function head alone values attack_screen at the data's pixels (mostly not the
+    // goal: 0.25 * 2 + 0.75 * 0.2 = 0.65 < 1): the reference's greedy policy never
+    // attacks where it pays. This is the failure the options above exist for.
+    for action in contextual_bandit(&TrainConfig::tiny()) {
+        assert_eq!(action.function, 2, "select_army: {action:?}");
+    }
+}
+
+fn q_row(function: [f32; 5], screen: Vec<f32>, screen2: Vec<f32>) -> QRow {
+    [function.to_vec(), screen, screen2]
+}
+
+#[test]
+fn joint_selection_scores_each_function_by_its_components_valued_by_the_evaluator() {
+    let _turn = serial();
+    let pixels = 4;
+    let rule = |selection, heads| GreedyRule {
+        selection,
+        heads,
+        pixels,
+    };
+    // Chooser: no_op 1.0 tops the function head; attack's best pixel is 2 (value 3.0).
+    let chooser = q_row(
+        [1.0, 0.0, 0.5, 0.4, 0.0],
+        vec![0.0, 0.0, 3.0, 0.0],
+        vec![0.0; 4],
+    );
+    let reference = rule(Selection::FunctionHead, ScreenHeads::Shared);
+    let greedy = reference.choose(&chooser, &chooser, 0b11111, first_of_ties());
+    assert_eq!(greedy.action.function, 0, "the function head alone: no_op");
+    // Joint, one network: attack = (0.4 + 3.0) / 2 = 1.7 beats no_op 1.0 and
+    // select_rect (0 + 3 + 0) / 3 = 1.
+    let joint = rule(Selection::Joint, ScreenHeads::Shared);
+    let greedy = joint.choose(&chooser, &chooser, 0b11111, first_of_ties());
+    assert_eq!((greedy.action.function, greedy.action.screen), (3, 2));
+    assert!(close(greedy.scores[3], 1.7, 1e-6) && close(greedy.scores[1], 1.0, 1e-6));
+    assert_eq!(greedy.values, [0.4, 3.0, 0.0]);
+    // The evaluator values the chooser's pixel: an overestimated pixel does not win.
+    let evaluator = q_row(
+        [1.0, 0.0, 0.5, 0.4, 0.0],
+        vec![0.0, 0.0, 0.2, 0.0],
+        vec![0.0; 4],
+    );
+    let greedy = joint.choose(&chooser, &evaluator, 0b11111, first_of_ties());
+    assert_eq!(greedy.action.function, 0, "(0.4 + 0.2) / 2 < 1");
+    // Unavailable functions are never chosen, whatever their score.
+    let greedy = joint.choose(&chooser, &chooser, 0b00100, first_of_ties());
+    assert_eq!(greedy.action.function, 2);
+    // Per-function heads: attack reads head 1, move head 2, select_rect head 0.
+    let per_function = rule(Selection::Joint, ScreenHeads::PerFunction);
+    let mut screen = vec![0.0; 3 * pixels];
+    screen[pixels + 1] = 2.0; // attack's best: pixel 1
+    screen[2 * pixels + 3] = 5.0; // move's best: pixel 3
+    let q = q_row([0.0; 5], screen, vec![0.0; 4]);
+    let greedy = per_function.choose(&q, &q, 0b11111, first_of_ties());
+    assert_eq!((greedy.action.function, greedy.action.screen), (4, 3));
+    let greedy = per_function.choose(&q, &q, 0b01001, first_of_ties());
+    assert_eq!((greedy.action.function, greedy.action.screen), (3, 1));
+}
+
+#[test]
+fn exact_ties_go_to_the_first_index_or_spread_evenly_at_random() {
+    let _turn = serial();
+    let values = [1.0, 3.0, 0.0, 3.0, 3.0];
+    assert_eq!(best_index(&values, |_| true, first_of_ties()), 1);
+    assert_eq!(best_index(&values, |i| i != 1, first_of_ties()), 3);
+    let mut rng = Pcg64Mcg::seed_from_u64(4);
+    let mut counts = [0u32; 5];
+    for _ in 0..3000 {
+        counts[best_index(&values, |_| true, Some(&mut rng))] += 1;
+    }
+    assert_eq!(counts[0] + counts[2], 0);
+    for i in [1, 3, 4] {
+        assert!((900..1100).contains(&counts[i]), "{counts:?}");
+    }
+}
+
+#[test]
+fn n_step_returns_sum_discounted_rewards_and_flush_at_the_end() {
+    let _turn = serial();
+    let states: Vec<Arc<SparseState>> = (0..6).map(|_| empty_state()).collect();
+    let action = ComponentAction {
+        function: 0,
+        screen: 0,
+        screen2: 0,
+    };
+    let mut buffer = NStepBuffer::new(3, 0.5);
+    let mut stored = Vec::new();
+    for t in 0..5 {
+        let terminal = t == 4;
+        stored.extend(buffer.push(
+            states[t].clone(),
+            action,
+            (t + 1) as f32,
+            &states[t + 1],
+            0b1,
+            terminal,
+        ));
+        if t < 2 {
+            assert!(stored.is_empty(), "no transition before 3 rewards");
+        }
+    }
+    // Rewards 1..=5, episode ends after the fifth step.
+    let expected = [
+        (1.0 + 0.5 * 2.0 + 0.25 * 3.0, 3, false),
+        (2.0 + 0.5 * 3.0 + 0.25 * 4.0, 4, false),
+        (3.0 + 0.5 * 4.0 + 0.25 * 5.0, 5, true),
+        (4.0 + 0.5 * 5.0, 5, true),
+        (5.0, 5, true),
+    ];
+    assert_eq!(stored.len(), expected.len());
+    for (i, (t, (reward, next, terminal))) in stored.iter().zip(expected).enumerate() {
+        assert!(Arc::ptr_eq(&t.state, &states[i]));
+        assert!(Arc::ptr_eq(&t.next_state, &states[next]), "transition {i}");
+        assert!(close(t.reward, reward, 1e-6), "transition {i}: {}", t.reward);
+        assert_eq!(t.terminal, terminal);
     }
 }
 
@@ -615,14 +769,19 @@ fn a_seeded_run_writes_its_directory_and_repeats_exactly() {
     }
     let metrics = std::fs::read_to_string(a.join(run::METRICS_FILE)).unwrap();
     assert!(metrics.starts_with(
-        "env_step,episode,scenario,reward,outcome,length,units,epsilon,mean_loss,mean_q,no_op,select_rect,select_army,attack_screen,move_screen\n"
+        "env_step,episode,scenario,reward,outcome,length,units,epsilon,mean_loss,mean_q,\
+         no_op,select_rect,select_army,attack_screen,move_screen,attack_on_enemy,\
+         select_army_gap,function_spread,screen_spread,screen2_spread,greedy_no_op,\
+         greedy_select_rect,greedy_select_army,greedy_attack_screen,greedy_move_screen\n"
     ));
     assert_eq!(metrics.lines().count() as u64, trainer.episodes() + 1);
-    let last = metrics.lines().last().unwrap();
+    let last: Vec<&str> = metrics.lines().last().unwrap().split(',').collect();
     assert!(
-        !last.contains(",,"),
-        "loss and Q are recorded once learning runs: {last}"
+        !last[8].is_empty() && !last[9].is_empty(),
+        "loss and Q are recorded once learning runs: {last:?}"
     );
+    let spread: f32 = last[18].parse().unwrap();
+    assert!(spread > 0.0, "the screen head's Q values are not constant");
 
     // The saved model plays exactly as the one in memory did.
     let scenario = common::scenario("4m");
@@ -708,5 +867,53 @@ fn several_scenarios_are_drawn_per_episode_and_others_refused() {
             .unwrap()
             .to_string()
             .contains("different feature layers")
+    );
+}
+
+/// The learner's options all on: joint selection, per-function screen heads,
+/// component-wise exploration, 3-step returns, linear epsilon from the warm-up's end.
+fn all_options(mut config: TrainConfig) -> TrainConfig {
+    config.network.screen_heads = ScreenHeads::PerFunction;
+    config.learning.selection = Selection::Joint;
+    config.learning.n_step = 3;
+    config.exploration.keep_greedy_pixel = 0.5;
+    config.exploration.schedule = skirmish::agent::config::Schedule::Linear;
+    config.exploration.from_warmup_end = true;
+    config.exploration.random_ties = true;
+    config
+}
+
+#[test]
+fn a_short_training_run_leaves_the_no_op_fixed_point_and_beats_the_idle_player() {
+    let _turn = serial();
+    // On 32z the idle player (NA) nearly never wins (0.000 in 1,000 episodes) and any
+    // army that attacks does better (RA 0.337): a policy stuck at "do nothing" fails.
+    let mut config = all_options(TrainConfig::tiny());
+    config.eval_episodes = 100;
+    let trainer = Trainer::new(options(&["32z"], config, 4_000)).unwrap();
+    let (_, rows) = trainer.run(&indicatif::ProgressBar::hidden()).unwrap();
+    let trained = &rows[0];
+    let mut scenario = common::scenario("32z");
+    scenario.screen_size = TrainConfig::tiny().network.screen_size;
+    let idle = eval::evaluate(
+        &scenario,
+        "NA",
+        &|seed| Scripted::Na.player(seed),
+        trained.episodes,
+        2,
+        2,
+        &indicatif::ProgressBar::hidden(),
+    )
+    .unwrap();
+    eprintln!(
+        "32z, tiny preset, 4,000 steps: trained {:.3}, NA {:.3}",
+        trained.score, idle.score
+    );
+    assert!(
+        trained.score >= idle.score + 0.04,
+        "trained {:.3} vs NA {:.3} on the same {} episodes",
+        trained.score,
+        idle.score,
+        trained.episodes
     );
 }

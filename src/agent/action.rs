@@ -1,6 +1,7 @@
 //! Actions as the network's components see them (SPEC §6): a function index and one
 //! pixel index per screen argument.
 
+use super::config::ScreenHeads;
 use crate::env::{Action, FunctionId, Point};
 
 /// The action components, in network output order.
@@ -43,6 +44,52 @@ impl ComponentAction {
             FunctionId::SelectRect => Action::select_rect(p, p2),
             FunctionId::AttackScreen => Action::attack_screen(p),
             FunctionId::MoveScreen => Action::move_screen(p),
+        }
+    }
+}
+
+/// The functions that point at the screen, in the order of their heads when each has one.
+const POINTING: [FunctionId; 3] = [
+    FunctionId::SelectRect,
+    FunctionId::AttackScreen,
+    FunctionId::MoveScreen,
+];
+
+/// Screen heads the network has.
+pub fn screen_head_count(heads: ScreenHeads) -> usize {
+    match heads {
+        ScreenHeads::Shared => 1,
+        ScreenHeads::PerFunction => POINTING.len(),
+    }
+}
+
+/// The screen head function `function` reads its first point from. A function that
+/// points nowhere reads attack_screen's (what the policy would click if it attacked).
+pub fn screen_head(function: u8, heads: ScreenHeads) -> usize {
+    match heads {
+        ScreenHeads::Shared => 0,
+        ScreenHeads::PerFunction => {
+            let f = FunctionId::ALL[function as usize];
+            POINTING
+                .iter()
+                .position(|p| *p == f)
+                .unwrap_or_else(|| {
+                    POINTING
+                        .iter()
+                        .position(|p| *p == FunctionId::AttackScreen)
+                        .expect("attack_screen points")
+                })
+        }
+    }
+}
+
+impl ComponentAction {
+    /// Where component `component` of this action sits in the network's output row for
+    /// that component (`pixels` = S * S): the screen head's offset included.
+    pub fn output_index(&self, component: usize, heads: ScreenHeads, pixels: usize) -> usize {
+        match component {
+            SCREEN => screen_head(self.function, heads) * pixels + self.screen as usize,
+            _ => self.pixel(component) as usize,
         }
     }
 }

@@ -39,6 +39,36 @@ pub struct NetworkConfig {
     pub pool: usize,
     /// Hidden dense layers of the value and function branches.
     pub dense: Vec<usize>,
+    /// One screen head for every pointing function (the reference), or one each.
+    #[serde(default)]
+    pub screen_heads: ScreenHeads,
+}
+
+/// Whether select_rect's first corner, attack_screen and move_screen share one screen
+/// head. Shared, a pixel's value mixes "attack here", "walk here without firing" and
+/// "a rectangle corner here"; per function, each has its own head.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ScreenHeads {
+    #[default]
+    Shared,
+    PerFunction,
+}
+
+/// How the greedy action's function is chosen, when acting and for the target's a'_0.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Selection {
+    /// The reference: argmax of the function head alone. The function head then values
+    /// attack_screen at the pixels in the data, which while the policy never attacks are
+    /// random ones: a fixed point at no_op.
+    #[default]
+    FunctionHead,
+    /// Each function scored by the mean of its components' values at the greedy
+    /// indices (the average the default target takes), the indices chosen by the acting
+    /// network and valued by the target network, as double DQN does, so that the
+    /// maximum over many noisy pixels does not favour the functions with most components.
+    Joint,
 }
 
 impl NetworkConfig {
@@ -96,6 +126,15 @@ pub struct LearningConfig {
     pub double_dqn: bool,
     pub loss: LossFormula,
     pub huber_delta: f32,
+    #[serde(default)]
+    pub selection: Selection,
+    /// Steps summed into one return before bootstrapping (1: the reference).
+    #[serde(default = "one")]
+    pub n_step: u32,
+}
+
+fn one() -> u32 {
+    1
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -123,15 +162,50 @@ impl ReplayConfig {
 pub struct ExplorationConfig {
     pub epsilon_start: f64,
     pub epsilon_end: f64,
-    /// Epsilon decays exponentially over this fraction of the run, then stays at the end.
+    /// Epsilon moves from start to end over this fraction of the run, then stays.
     pub anneal_fraction: f64,
+    #[serde(default)]
+    pub schedule: Schedule,
+    /// Count the anneal from the end of the random warm-up instead of from step 0.
+    #[serde(default)]
+    pub from_warmup_end: bool,
+    /// When exploring, each pixel a random function uses is the greedy pixel (of that
+    /// function's head) with this probability, else uniform: component-wise exploration,
+    /// so that a function gets data at the pixels the policy would click. 0: the reference.
+    #[serde(default)]
+    pub keep_greedy_pixel: f64,
+    /// Break exact ties between greedy values at random instead of taking the first.
+    #[serde(default)]
+    pub random_ties: bool,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Schedule {
+    #[default]
+    Exponential,
+    Linear,
 }
 
 impl ExplorationConfig {
-    pub fn epsilon(&self, step: u64, total: u64) -> f64 {
+    /// Epsilon after `step` of `total` env steps, the first `warmup` of them random.
+    pub fn epsilon(&self, step: u64, total: u64, warmup: u64) -> f64 {
+        if step < warmup {
+            return 1.0;
+        }
+        let (step, total) = if self.from_warmup_end {
+            (step - warmup, total.saturating_sub(warmup))
+        } else {
+            (step, total)
+        };
         let horizon = (self.anneal_fraction * total as f64).max(1.0);
         let t = (step as f64 / horizon).min(1.0);
-        self.epsilon_start * (self.epsilon_end / self.epsilon_start).powf(t)
+        match self.schedule {
+            Schedule::Exponential => {
+                self.epsilon_start * (self.epsilon_end / self.epsilon_start).powf(t)
+            }
+            Schedule::Linear => self.epsilon_start + (self.epsilon_end - self.epsilon_start) * t,
+        }
     }
 }
 
@@ -169,6 +243,7 @@ impl TrainConfig {
                 screen_filters: 32,
                 pool: 3,
                 dense: vec![256, 256],
+                screen_heads: ScreenHeads::Shared,
             },
             learning: LearningConfig {
                 learning_rate: 1e-3,
@@ -181,6 +256,8 @@ impl TrainConfig {
                 double_dqn: true,
                 loss: LossFormula::AvgYComparedToComponents,
                 huber_delta: 1.0,
+                selection: Selection::FunctionHead,
+                n_step: 1,
             },
             replay: ReplayConfig {
                 capacity: 60_000,
@@ -193,6 +270,10 @@ impl TrainConfig {
                 epsilon_start: 1.0,
                 epsilon_end: 0.05,
                 anneal_fraction: 0.8,
+                schedule: Schedule::Exponential,
+                from_warmup_end: false,
+                keep_greedy_pixel: 0.0,
+                random_ties: false,
             },
             envs: 8,
             checkpoint_every: 50_000,
@@ -220,6 +301,7 @@ impl TrainConfig {
             screen_filters: 4,
             pool: 2,
             dense: vec![64],
+            screen_heads: ScreenHeads::Shared,
         };
         config.learning.batch_size = 32;
         config.learning.target_update = 2_000;
@@ -247,6 +329,7 @@ impl TrainConfig {
             screen_filters: 4,
             pool: 2,
             dense: vec![32],
+            screen_heads: ScreenHeads::Shared,
         };
         config.learning.batch_size = 32;
         config.learning.target_update = 500;
@@ -366,6 +449,12 @@ impl TrainConfig {
             && e.epsilon_start <= 1.0)
         {
             return fail("exploration", "epsilons must be in (0, 1]");
+        }
+        if !(1..=32).contains(&l.n_step) {
+            return fail("learning.n_step", "must be 1..=32");
+        }
+        if !(0.0..=1.0).contains(&e.keep_greedy_pixel) {
+            return fail("exploration.keep_greedy_pixel", "must be in 0..=1");
         }
         if self.envs == 0 || self.checkpoint_every == 0 {
             return fail("envs", "envs and checkpoint_every must be positive");

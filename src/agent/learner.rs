@@ -1,19 +1,19 @@
-//! One learning batch (SPEC §6, learning): the double-DQN target with component masks,
-//! the three loss formulas, new priorities, an Adam step.
+//! One learning batch: the double-DQN target with component masks, the three loss
+//! formulas, new priorities, an Adam step. Reads as the maths in docs/agent.md.
 
 use burn::module::Module;
 use burn::nn::loss::HuberLossConfig;
 use burn::optim::decay::WeightDecayConfig;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
-use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
+use burn::tensor::{Device, Int, Tensor};
 
-use super::action::{COMPONENTS, FUNCTION, SCREEN, SCREEN2, used_components};
-use super::config::{LearningConfig, LossFormula};
+use super::action::{COMPONENTS, FUNCTION, SCREEN, SCREEN2};
+use super::batch::{component_mask, index_column, rows, state_batch, vector};
+use super::config::{LearningConfig, LossFormula, ScreenHeads};
+use super::greedy::{Greedy, GreedyRule, first_of_ties};
 use super::network::{QNetwork, QValues};
 use super::policy::InputSpec;
 use super::replay::Transition;
-use crate::env::{FunctionId, SparseState};
-use crate::scenario::FeatureConfig;
 
 /// The per-transition inputs of the loss, on the device. Masks are 1.0 / 0.0.
 pub struct LossInputs {
@@ -25,7 +25,7 @@ pub struct LossInputs {
     pub taken_mask: Tensor<2>,
     /// `[B, COMPONENTS]`: m'_d, the components the next action's function uses.
     pub next_mask: Tensor<2>,
-    /// `[B]`
+    /// `[B]`: the (n-step) return before bootstrapping.
     pub reward: Tensor<1>,
     /// `[B]`: 1.0 where s' is terminal.
     pub terminal: Tensor<1>,
@@ -34,7 +34,13 @@ pub struct LossInputs {
 }
 
 /// The batch loss (a scalar) and each transition's new priority basis (mean |TD| over the
-/// components its taken function uses).
+/// components its taken function uses). `discount` is gamma^n for n-step returns.
+///
+/// Each transition's loss is w * Huber(TD), the importance weight outside the Huber
+/// function (Schaul et al.; inside, its gradient would scale with w^2). Each component's
+/// loss is averaged over the transitions whose function uses it and the components'
+/// averages are summed (the reference's reduction), so a batch of mostly no_op steps
+/// still trains the screen heads at full strength.
 pub fn component_loss(
     formula: LossFormula,
     inputs: LossInputs,
@@ -56,6 +62,7 @@ pub fn component_loss(
     let reward = reward.reshape([batch, 1]);
     let weight = weight.reshape([batch, 1]);
     let used = taken_mask.clone().sum_dim(1);
+    // y (one per transition, repeated per component) or y_d (pairwise).
     let targets = match formula {
         LossFormula::AvgYComparedToComponents | LossFormula::AvgYComparedToAvgPrediction => {
             let mean_next = (next_q * next_mask.clone()).sum_dim(1) / next_mask.sum_dim(1);
@@ -65,65 +72,30 @@ pub fn component_loss(
     };
     let td = (targets.clone() - taken_q.clone()).detach();
     let priority = ((td.abs() * taken_mask.clone()).sum_dim(1) / used.clone()).flatten(0, 1);
-    let per_transition = match formula {
+    let loss = match formula {
         LossFormula::AvgYComparedToAvgPrediction => {
             let y = targets.narrow(1, 0, 1);
             let mean_q = (taken_q * taken_mask).sum_dim(1) / used;
-            huber.forward_residuals((y - mean_q) * weight)
+            (huber.forward_residuals(y - mean_q) * weight).mean()
         }
-        _ => huber
-            .forward_residuals((targets - taken_q) * taken_mask * weight)
-            .sum_dim(1),
+        _ => {
+            let weighted =
+                huber.forward_residuals(targets - taken_q) * taken_mask.clone() * weight;
+            let users = taken_mask.sum_dim(0).clamp_min(1.0);
+            (weighted.sum_dim(0) / users).sum()
+        }
     };
-    (per_transition.mean(), priority)
+    (loss, priority)
 }
 
-/// `[functions, COMPONENTS]`: row f is the component mask of function f.
-fn component_table(device: &Device) -> Tensor<2> {
-    let rows: Vec<f32> = (0..FunctionId::ALL.len() as u8)
-        .flat_map(|f| used_components(f).map(|u| if u { 1.0 } else { 0.0 }))
+/// `[B, COMPONENTS]`: each component's Q at the given per-component output indices.
+fn gather_components(q: &QValues, indices: [Tensor<2, Int>; COMPONENTS]) -> Tensor<2> {
+    let columns = indices
+        .into_iter()
+        .enumerate()
+        .map(|(d, index)| q.components[d].clone().gather(1, index))
         .collect();
-    Tensor::from_data(
-        TensorData::new(rows, [FunctionId::ALL.len(), COMPONENTS]),
-        device,
-    )
-}
-
-/// Feature tensors of sparse states, `[B, C, S, S]`.
-pub fn state_batch<'a>(
-    states: impl ExactSizeIterator<Item = &'a SparseState>,
-    features: &FeatureConfig,
-    channels: usize,
-    size: usize,
-    device: &Device,
-) -> Tensor<4> {
-    let batch = states.len();
-    let slot = channels * size * size;
-    let mut data = vec![0.0f32; batch * slot];
-    for (i, s) in states.enumerate() {
-        s.write_tensor(features, &mut data[i * slot..(i + 1) * slot]);
-    }
-    Tensor::from_data(TensorData::new(data, [batch, channels, size, size]), device)
-}
-
-fn int_column(values: Vec<i64>, device: &Device) -> Tensor<2, Int> {
-    let n = values.len();
-    Tensor::from_data(TensorData::new(values, [n, 1]), device)
-}
-
-fn float_vector(values: Vec<f32>, device: &Device) -> Tensor<1> {
-    let n = values.len();
-    Tensor::from_data(TensorData::new(values, [n]), device)
-}
-
-/// `[B, COMPONENTS]`: each component's Q at the given per-component indices.
-fn gather_components(q: &QValues, indices: &[Tensor<2, Int>; COMPONENTS]) -> Tensor<2> {
-    Tensor::cat(
-        (0..COMPONENTS)
-            .map(|d| q.components[d].clone().gather(1, indices[d].clone()))
-            .collect(),
-        1,
-    )
+    Tensor::cat(columns, 1)
 }
 
 pub struct BatchResult {
@@ -138,6 +110,7 @@ pub struct Learner {
     pub target: QNetwork,
     optimizer: ModuleOptimizer,
     config: LearningConfig,
+    heads: ScreenHeads,
     /// Training device (autodiff).
     device: Device,
     input: InputSpec,
@@ -145,7 +118,13 @@ pub struct Learner {
 
 impl Learner {
     /// `online` must live on `device` (an autodiff device).
-    pub fn new(online: QNetwork, config: LearningConfig, device: Device, input: InputSpec) -> Self {
+    pub fn new(
+        online: QNetwork,
+        config: LearningConfig,
+        heads: ScreenHeads,
+        device: Device,
+        input: InputSpec,
+    ) -> Self {
         let optimizer = AdamConfig::new()
             .with_weight_decay(Some(WeightDecayConfig::new(config.l2)))
             .init();
@@ -154,6 +133,7 @@ impl Learner {
             online,
             optimizer,
             config,
+            heads,
             device,
             input,
         }
@@ -163,83 +143,58 @@ impl Learner {
         self.target = self.online.valid();
     }
 
-    fn states<'a>(
-        &self,
-        states: impl ExactSizeIterator<Item = &'a SparseState>,
-        device: &Device,
-    ) -> Tensor<4> {
-        let spec = &self.input;
-        state_batch(states, &spec.features, spec.channels, spec.size, device)
+    /// The rule that picks greedy actions from this learner's networks.
+    pub fn rule(&self) -> GreedyRule {
+        GreedyRule {
+            selection: self.config.selection,
+            heads: self.heads,
+            pixels: self.input.size * self.input.size,
+        }
     }
 
     /// One gradient step on `batch` with importance weights `weights`.
     pub fn learn(&mut self, batch: &[&Transition], weights: &[f32]) -> BatchResult {
         let device = self.device.clone();
         let plain = device.clone().inner();
-        let n = batch.len();
-        let next_states = self.states(batch.iter().map(|t| &*t.next_state), &plain);
+        let rule = self.rule();
 
-        // The next action a' (online network, or the target's own in plain DQN), its
-        // components' target values q' and its component mask m'.
-        let target_q = self.target.forward(next_states.clone());
+        // a' in s' by the greedy rule (chosen by the online network in double DQN, by the
+        // target in plain DQN; valued by the target): q'_d and m'_d.
+        let next_states = state_batch(batch.iter().map(|t| &*t.next_state), &self.input, &plain);
+        let evaluator = self.target.forward(next_states.clone()).rows();
         let chooser = if self.config.double_dqn {
-            self.online.valid().forward(next_states)
+            self.online.valid().forward(next_states).rows()
         } else {
-            target_q.clone()
+            evaluator.clone()
         };
-        let available: Vec<bool> = batch
+        let next: Vec<Greedy> = batch
             .iter()
-            .flat_map(|t| (0..FunctionId::ALL.len()).map(move |f| t.next_available & (1 << f) == 0))
+            .enumerate()
+            .map(|(i, t)| {
+                rule.choose(&chooser[i], &evaluator[i], t.next_available, first_of_ties())
+            })
             .collect();
-        let unavailable: Tensor<2, Bool> = Tensor::from_data(
-            TensorData::new(available, [n, FunctionId::ALL.len()]),
-            &plain,
-        );
-        let next_function = chooser.components[FUNCTION]
-            .clone()
-            .mask_fill(unavailable, f32::NEG_INFINITY)
-            .argmax(1);
-        let next_indices = [
-            next_function.clone(),
-            chooser.components[SCREEN].clone().argmax(1),
-            chooser.components[SCREEN2].clone().argmax(1),
-        ];
-        let next_q = gather_components(&target_q, &next_indices);
-        let next_mask = component_table(&plain).select(0, next_function.flatten(0, 1));
 
-        let taken_indices = [0, 1, 2].map(|d| {
-            int_column(
-                batch.iter().map(|t| t.action.pixel(d) as i64).collect(),
-                &device,
-            )
-        });
-        let taken_mask: Vec<f32> = batch
-            .iter()
-            .flat_map(|t| used_components(t.action.function).map(|u| if u { 1.0 } else { 0.0 }))
-            .collect();
-        let states = self.states(batch.iter().map(|t| &*t.state), &device);
+        // Q_d(s, a_d) of the online network and m_d.
+        let states = state_batch(batch.iter().map(|t| &*t.state), &self.input, &device);
         let q = self.online.forward(states);
+        let taken = [FUNCTION, SCREEN, SCREEN2].map(|d| {
+            let indices = batch
+                .iter()
+                .map(|t| t.action.output_index(d, rule.heads, rule.pixels));
+            index_column(indices, &device)
+        });
         let inputs = LossInputs {
-            taken_q: gather_components(&q, &taken_indices),
-            next_q: next_q.autodiff(),
-            taken_mask: Tensor::from_data(TensorData::new(taken_mask, [n, COMPONENTS]), &device),
-            next_mask: next_mask.autodiff(),
-            reward: float_vector(batch.iter().map(|t| t.reward).collect(), &device),
-            terminal: float_vector(
-                batch
-                    .iter()
-                    .map(|t| if t.terminal { 1.0 } else { 0.0 })
-                    .collect(),
-                &device,
-            ),
-            weight: float_vector(weights.to_vec(), &device),
+            taken_q: gather_components(&q, taken),
+            next_q: rows(next.iter().map(|g| g.values), &device),
+            taken_mask: rows(batch.iter().map(|t| component_mask(t.action.function)), &device),
+            next_mask: rows(next.iter().map(|g| component_mask(g.action.function)), &device),
+            reward: vector(batch.iter().map(|t| t.reward), &device),
+            terminal: vector(batch.iter().map(|t| f32::from(t.terminal)), &device),
+            weight: vector(weights.iter().copied(), &device),
         };
-        let (loss, td) = component_loss(
-            self.config.loss,
-            inputs,
-            self.config.discount,
-            self.config.huber_delta,
-        );
+        let discount = self.config.discount.powi(self.config.n_step as i32);
+        let (loss, td) = component_loss(self.config.loss, inputs, discount, self.config.huber_delta);
         let grads = GradientsParams::from_grads(loss.backward(), &self.online);
         // Modules are handles to shared tensors: the clone is cheap.
         self.online = self

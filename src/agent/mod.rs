@@ -1,16 +1,21 @@
 //! The learning agent: component-action double dueling DQN with prioritized replay, in
-//! burn (SPEC §6). The device (GPU through wgpu, or the CPU) is picked at run time.
+//! burn. The device (GPU through wgpu, or the CPU) is picked at run time. Read
+//! [`train`] first: it opens with the algorithm and names the function of each step.
 //!
-//! - [`action`]: action components, masks, masked argmax.
+//! - [`action`]: action components, masks, screen heads.
 //! - [`network`]: the Q network.
+//! - [`greedy`]: the greedy action, one rule for acting and for the target.
+//! - [`batch`]: tensors from states and transitions.
 //! - [`learner`]: targets, the three loss formulas, the optimizer step.
 //! - [`replay`]: replay memory with a sum tree.
 //! - [`policy`]: epsilon-greedy acting; the trained policy as a `Player`.
 //! - [`train`]: the training loop; [`run`]: run directories and checkpoints.
 
 pub mod action;
+pub mod batch;
 pub mod config;
 pub mod device;
+pub mod greedy;
 pub mod learner;
 pub mod network;
 pub mod policy;

@@ -1,5 +1,5 @@
-//! The component-action dueling Q network (SPEC §6, network): a shared convolutional
-//! trunk, a value branch, and one advantage branch per action component.
+//! The component-action dueling Q network (docs/agent.md, network): a shared
+//! convolutional trunk, a value branch, and one advantage branch per action component.
 
 use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
@@ -8,8 +8,9 @@ use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig, PaddingConfig2d
 use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor};
 
-use super::action::COMPONENTS;
+use super::action::{COMPONENTS, FUNCTION, screen_head_count};
 use super::config::NetworkConfig;
+use super::greedy::QRow;
 use crate::env::FunctionId;
 
 /// Convolution, ReLU, batch norm (the order the reference network uses).
@@ -82,7 +83,7 @@ impl DenseBranch {
     }
 }
 
-/// A 3x3 convolution unit, then a 1x1 convolution to one advantage per pixel.
+/// A 3x3 convolution unit, then a 1x1 convolution to one advantage per pixel and head.
 #[derive(Module, Debug)]
 pub struct ScreenBranch {
     unit: ConvUnit,
@@ -90,22 +91,45 @@ pub struct ScreenBranch {
 }
 
 impl ScreenBranch {
-    fn new(inputs: usize, filters: usize, device: &Device) -> Self {
+    fn new(inputs: usize, filters: usize, heads: usize, device: &Device) -> Self {
         Self {
             unit: ConvUnit::new(inputs, filters, 3, device),
-            output: Conv2dConfig::new([filters, 1], [1, 1]).init(device),
+            output: Conv2dConfig::new([filters, heads], [1, 1]).init(device),
         }
     }
 
-    fn forward(&self, x: Tensor<4>) -> Tensor<2> {
-        self.output.forward(self.unit.forward(x)).flatten(1, 3)
+    /// `[batch, heads, S*S]`
+    fn forward(&self, x: Tensor<4>) -> Tensor<3> {
+        self.output.forward(self.unit.forward(x)).flatten(2, 3)
     }
 }
 
-/// Q values per component: `[batch, functions]`, `[batch, S*S]`, `[batch, S*S]`.
+/// Q values per component: `[batch, functions]`, `[batch, heads * S*S]` (head h's pixels
+/// at h * S*S..), `[batch, S*S]`.
 #[derive(Debug, Clone)]
 pub struct QValues {
     pub components: [Tensor<2>; COMPONENTS],
+}
+
+impl QValues {
+    /// Per state, each component's Q values as plain vectors.
+    pub fn rows(self) -> Vec<QRow> {
+        let columns = self.components.map(|c| {
+            let [_, width] = c.dims();
+            (
+                width,
+                c.into_data().try_to_vec::<f32>().expect("f32 Q values"),
+            )
+        });
+        let states = columns[FUNCTION].1.len() / columns[FUNCTION].0;
+        (0..states)
+            .map(|i| {
+                columns
+                    .each_ref()
+                    .map(|(w, v)| v[i * w..(i + 1) * w].to_vec())
+            })
+            .collect()
+    }
 }
 
 #[derive(Module, Debug)]
@@ -155,8 +179,13 @@ impl QNetwork {
             trunk,
             value: DenseBranch::new(pooled, config, 1, device),
             function: DenseBranch::new(pooled, config, FunctionId::ALL.len(), device),
-            screen: ScreenBranch::new(width, config.screen_filters, device),
-            screen2: ScreenBranch::new(width, config.screen_filters, device),
+            screen: ScreenBranch::new(
+                width,
+                config.screen_filters,
+                screen_head_count(config.screen_heads),
+                device,
+            ),
+            screen2: ScreenBranch::new(width, config.screen_filters, 1, device),
         }
     }
 
@@ -172,16 +201,20 @@ impl QNetwork {
         let action_input = scale_gradient(h, std::f32::consts::FRAC_1_SQRT_2);
         let per_component = |x: &Tensor<4>| scale_gradient(x.clone(), 1.0 / COMPONENTS as f32);
         let value = self.value.forward(value_input);
-        let advantages = [
-            self.function.forward(per_component(&action_input)),
-            self.screen.forward(per_component(&action_input)),
-            self.screen2.forward(per_component(&action_input)),
-        ];
+        // Each head is its own dueling combination: Q = V + A - mean(A) over its outputs.
+        let duel = |a: Tensor<3>| {
+            let [batch, heads, outputs] = a.dims();
+            let mean = a.clone().mean_dim(2);
+            (value.clone().reshape([batch, 1, 1]) + a - mean).reshape([batch, heads * outputs])
+        };
+        let function = self.function.forward(per_component(&action_input));
+        let [batch, functions] = function.dims();
         QValues {
-            components: advantages.map(|a| {
-                let mean = a.clone().mean_dim(1);
-                value.clone() + a - mean
-            }),
+            components: [
+                duel(function.reshape([batch, 1, functions])),
+                duel(self.screen.forward(per_component(&action_input))),
+                duel(self.screen2.forward(per_component(&action_input))),
+            ],
         }
     }
 }

@@ -1,15 +1,14 @@
-//! Acting (SPEC §6, acting): epsilon-greedy over component actions, batched across
-//! environments, and the trained policy as a `Player`.
+//! Acting: epsilon-greedy over component actions, batched across environments, and the
+//! trained policy as a `Player`.
 
 use burn::module::Module;
 use burn::tensor::Device;
 use rand::{Rng, RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
-use super::action::{
-    COMPONENTS, ComponentAction, FUNCTION, SCREEN, SCREEN2, argmax, available_bits, masked_argmax,
-};
-use super::learner::state_batch;
+use super::action::{COMPONENTS, ComponentAction, available_bits};
+use super::batch::state_batch;
+use super::greedy::{Greedy, GreedyRule, QRow, first_of_ties};
 use super::network::QNetwork;
 use crate::env::{Action, FunctionId, Observation, SparseState};
 use crate::players::Player;
@@ -23,23 +22,61 @@ pub struct InputSpec {
     pub size: usize,
 }
 
-/// A network in inference mode (no autodiff, batch norm on running statistics).
+/// How actions are drawn when the policy explores.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Exploration {
+    /// Probability of a random action.
+    pub epsilon: f64,
+    /// In a random action, the probability that each pixel is the greedy one of the
+    /// drawn function (component-wise exploration) instead of uniform.
+    pub keep_greedy_pixel: f64,
+    /// Break exact ties between greedy values at random.
+    pub random_ties: bool,
+}
+
+impl Exploration {
+    pub fn greedy() -> Self {
+        Self {
+            epsilon: 0.0,
+            keep_greedy_pixel: 0.0,
+            random_ties: false,
+        }
+    }
+}
+
+/// Networks in inference mode (no autodiff, batch norm on running statistics): the one
+/// that chooses and the one that values the choice (the same network when there is no
+/// second).
 #[derive(Debug, Clone)]
 pub struct Policy {
     network: QNetwork,
+    evaluator: Option<QNetwork>,
     device: Device,
     pub input: InputSpec,
+    pub rule: GreedyRule,
 }
 
-/// One environment's decision, with the greedy function's Q when the network was asked.
-#[derive(Debug, Clone, Copy)]
+/// One environment's decision, with what the networks made of its state.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Decision {
     pub action: ComponentAction,
-    pub greedy_q: Option<f32>,
+    /// Whether the action was drawn at random (in part, with component-wise exploration).
+    pub explored: bool,
+    /// The greedy action in this state, with every function's score.
+    pub greedy: Greedy,
+    /// max - min of each component's Q values in this state (a head that outputs a
+    /// constant has spread 0).
+    pub spread: [f32; COMPONENTS],
 }
 
 impl Policy {
-    pub fn new(network: &QNetwork, input: InputSpec) -> Self {
+    /// `evaluator`: the network that values the chooser's picks (the target network).
+    pub fn new(
+        network: &QNetwork,
+        evaluator: Option<&QNetwork>,
+        input: InputSpec,
+        rule: GreedyRule,
+    ) -> Self {
         let network = network.valid();
         let device = network
             .devices()
@@ -48,98 +85,113 @@ impl Policy {
             .expect("a network has parameters");
         Self {
             network,
+            evaluator: evaluator.map(|e| e.valid()),
             device,
             input,
+            rule,
         }
     }
 
-    /// Per state, the Q values of each component as plain vectors.
-    pub fn q_values(&self, states: &[&SparseState]) -> Vec<[Vec<f32>; COMPONENTS]> {
-        let spec = &self.input;
-        let x = state_batch(
-            states.iter().copied(),
-            &spec.features,
-            spec.channels,
-            spec.size,
-            &self.device,
-        );
-        let q = self.network.forward(x);
-        let columns = q.components.map(|c| {
-            let [_, width] = c.dims();
-            (
-                width,
-                c.into_data().try_to_vec::<f32>().expect("f32 Q values"),
-            )
-        });
-        (0..states.len())
-            .map(|i| columns.clone().map(|(w, v)| v[i * w..(i + 1) * w].to_vec()))
+    /// Per state, the chooser's Q values of each component as plain vectors.
+    pub fn q_values(&self, states: &[&SparseState]) -> Vec<QRow> {
+        let x = state_batch(states.iter().copied(), &self.input, &self.device);
+        self.network.forward(x).rows()
+    }
+
+    /// Per state, the chooser's and the evaluator's Q values.
+    fn both_q_values(&self, states: &[&SparseState]) -> Vec<(QRow, QRow)> {
+        let chooser = self.q_values(states);
+        match &self.evaluator {
+            Some(network) => {
+                let x = state_batch(states.iter().copied(), &self.input, &self.device);
+                chooser.into_iter().zip(network.forward(x).rows()).collect()
+            }
+            None => chooser.into_iter().map(|q| (q.clone(), q)).collect(),
+        }
+    }
+
+    /// The greedy action for each state, with its chooser Q values.
+    pub fn greedy(&self, states: &[&SparseState], available: &[u8]) -> Vec<(Greedy, QRow)> {
+        self.both_q_values(states)
+            .into_iter()
+            .zip(available)
+            .map(|((chooser, evaluator), &bits)| {
+                let greedy = self.rule.choose(&chooser, &evaluator, bits, first_of_ties());
+                (greedy, chooser)
+            })
             .collect()
     }
 
-    /// Greedy: the best available function, then each component's best pixel on its own.
-    pub fn greedy(q: &[Vec<f32>; COMPONENTS], available: u8) -> Decision {
-        let function = masked_argmax(&q[FUNCTION], available);
-        Decision {
-            action: ComponentAction {
-                function: function as u8,
-                screen: argmax(&q[SCREEN]) as u32,
-                screen2: argmax(&q[SCREEN2]) as u32,
-            },
-            greedy_q: Some(q[FUNCTION][function]),
-        }
-    }
-
-    /// Epsilon-greedy for a batch of environments; the network runs only for the greedy ones.
+    /// Epsilon-greedy for a batch of environments.
     pub fn act(
         &self,
         states: &[&SparseState],
         available: &[u8],
-        epsilon: f64,
+        exploration: Exploration,
         rng: &mut impl Rng,
     ) -> Vec<Decision> {
-        let explore: Vec<bool> = states
-            .iter()
-            .map(|_| rng.random::<f64>() < epsilon)
-            .collect();
-        let greedy_states: Vec<&SparseState> = states
-            .iter()
-            .zip(&explore)
-            .filter(|(_, e)| !**e)
-            .map(|(s, _)| *s)
-            .collect();
-        let mut q = if greedy_states.is_empty() {
-            Vec::new()
-        } else {
-            self.q_values(&greedy_states)
-        }
-        .into_iter();
-        explore
-            .iter()
+        self.both_q_values(states)
+            .into_iter()
             .zip(available)
-            .map(|(&e, &bits)| {
-                if e {
-                    random_decision(bits, self.input.size, rng)
+            .map(|((chooser, evaluator), &bits)| {
+                let ties = exploration.random_ties.then_some(&mut *rng);
+                let greedy = self.rule.choose(&chooser, &evaluator, bits, ties);
+                let explored = rng.random::<f64>() < exploration.epsilon;
+                let action = if explored {
+                    self.random_action(&chooser, bits, exploration.keep_greedy_pixel, rng)
                 } else {
-                    Self::greedy(&q.next().expect("one Q row per greedy state"), bits)
+                    greedy.action
+                };
+                Decision {
+                    action,
+                    explored,
+                    greedy,
+                    spread: chooser.each_ref().map(|q| {
+                        let (lo, hi) = q
+                            .iter()
+                            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| {
+                                (lo.min(v), hi.max(v))
+                            });
+                        hi - lo
+                    }),
                 }
             })
             .collect()
     }
+
+    /// A uniformly random available function; each of its pixels the greedy one of that
+    /// function with probability `keep_greedy_pixel`, else uniform.
+    fn random_action(
+        &self,
+        chooser: &QRow,
+        available: u8,
+        keep_greedy_pixel: f64,
+        rng: &mut impl Rng,
+    ) -> ComponentAction {
+        let mut action = random_action(available, self.input.size, rng);
+        if keep_greedy_pixel > 0.0 {
+            let (screen, screen2) = self.rule.best_pixels(chooser, action.function, first_of_ties());
+            if rng.random_bool(keep_greedy_pixel) {
+                action.screen = screen;
+            }
+            if rng.random_bool(keep_greedy_pixel) {
+                action.screen2 = screen2;
+            }
+        }
+        action
+    }
 }
 
 /// A uniformly random available function with uniformly random pixels.
-pub fn random_decision(available: u8, size: usize, rng: &mut impl Rng) -> Decision {
+pub fn random_action(available: u8, size: usize, rng: &mut impl Rng) -> ComponentAction {
     let functions: Vec<u8> = (0..FunctionId::ALL.len() as u8)
         .filter(|f| available & (1 << f) != 0)
         .collect();
     let pixels = (size * size) as u32;
-    Decision {
-        action: ComponentAction {
-            function: functions[rng.random_range(0..functions.len())],
-            screen: rng.random_range(0..pixels),
-            screen2: rng.random_range(0..pixels),
-        },
-        greedy_q: None,
+    ComponentAction {
+        function: functions[rng.random_range(0..functions.len())],
+        screen: rng.random_range(0..pixels),
+        screen2: rng.random_range(0..pixels),
     }
 }
 
@@ -176,9 +228,14 @@ impl Player for DqnPlayer {
         );
         let state = SparseState::from_compact(&observation.compact(&spec.features));
         let bits = available_bits(&observation.available_actions);
+        let exploration = Exploration {
+            epsilon: self.epsilon,
+            ..Exploration::greedy()
+        };
         let decision = self
             .policy
-            .act(&[&state], &[bits], self.epsilon, &mut self.rng)[0];
+            .act(&[&state], &[bits], exploration, &mut self.rng)
+            .remove(0);
         decision.action.to_action(spec.size)
     }
 }

@@ -214,3 +214,56 @@ impl ReplayMemory {
             })
     }
 }
+
+/// One environment's steps not yet stored: n-step returns need the n rewards after a
+/// step before that step's transition exists.
+#[derive(Debug, Clone)]
+pub struct NStepBuffer {
+    n: usize,
+    discount: f32,
+    /// (state, action, reward) of the steps whose transition is not yet complete.
+    pending: std::collections::VecDeque<(Arc<SparseState>, ComponentAction, f32)>,
+}
+
+impl NStepBuffer {
+    pub fn new(n: u32, discount: f32) -> Self {
+        Self {
+            n: n.max(1) as usize,
+            discount,
+            pending: Default::default(),
+        }
+    }
+
+    /// The transitions one step of the environment completes: the step n back (with
+    /// the return r_t + gamma r_t+1 + ... + gamma^(n-1) r_t+n-1 and s_t+n), or, when the
+    /// episode ended, every pending step with the rewards up to the end.
+    pub fn push(
+        &mut self,
+        state: Arc<SparseState>,
+        action: ComponentAction,
+        reward: f32,
+        next_state: &Arc<SparseState>,
+        next_available: u8,
+        terminal: bool,
+    ) -> Vec<Transition> {
+        self.pending.push_back((state, action, reward));
+        let mut complete = Vec::new();
+        while self.pending.len() == self.n || (terminal && !self.pending.is_empty()) {
+            let reward = self
+                .pending
+                .iter()
+                .rev()
+                .fold(0.0, |later, (_, _, r)| r + self.discount * later);
+            let (state, action, _) = self.pending.pop_front().expect("a pending step");
+            complete.push(Transition {
+                state,
+                action,
+                reward,
+                next_state: next_state.clone(),
+                next_available,
+                terminal,
+            });
+        }
+        complete
+    }
+}

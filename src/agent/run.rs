@@ -11,12 +11,15 @@ use burn::tensor::{Bytes, Device};
 use serde::{Deserialize, Serialize};
 
 use super::config::TrainConfig;
+use super::greedy::GreedyRule;
 use super::network::QNetwork;
 use super::policy::{InputSpec, Policy};
 use crate::scenario::{FeatureConfig, Scenario};
 
 pub const CONFIG_FILE: &str = "config.toml";
 pub const MODEL_FILE: &str = "model.bpk";
+/// The target network at the checkpoint: it values the greedy choices of the model.
+pub const TARGET_FILE: &str = "target.bpk";
 pub const CHECKPOINT_FILE: &str = "checkpoint.toml";
 pub const METRICS_FILE: &str = "metrics.csv";
 pub const EVAL_FILE: &str = "eval.json";
@@ -64,17 +67,25 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     Ok(())
 }
 
-pub fn save_checkpoint(
-    dir: &Path,
-    network: &QNetwork,
-    info: &CheckpointInfo,
-) -> anyhow::Result<()> {
-    let bytes = network
+fn network_bytes(network: &QNetwork) -> anyhow::Result<Vec<u8>> {
+    Ok(network
         .clone()
         .into_record()
         .into_bytes()
-        .map_err(|e| anyhow::anyhow!("cannot serialise the network: {e:?}"))?;
-    write_atomic(&dir.join(MODEL_FILE), &bytes)?;
+        .map_err(|e| anyhow::anyhow!("cannot serialise the network: {e:?}"))?
+        .to_vec())
+}
+
+/// The model and its target network, then the checkpoint record (last, so that it never
+/// names a step whose networks are not on disk).
+pub fn save_checkpoint(
+    dir: &Path,
+    network: &QNetwork,
+    target: &QNetwork,
+    info: &CheckpointInfo,
+) -> anyhow::Result<()> {
+    write_atomic(&dir.join(MODEL_FILE), &network_bytes(network)?)?;
+    write_atomic(&dir.join(TARGET_FILE), &network_bytes(target)?)?;
     write_atomic(
         &dir.join(CHECKPOINT_FILE),
         toml::to_string(info)?.as_bytes(),
@@ -106,14 +117,25 @@ pub fn read_run_config(dir: &Path) -> anyhow::Result<RunConfig> {
 pub struct Model {
     pub run: RunConfig,
     pub network: QNetwork,
+    /// Its target network, when the run saved one (runs before it did, did not).
+    pub target: Option<QNetwork>,
 }
 
 impl Model {
     pub fn load(dir: &Path, device: &Device) -> anyhow::Result<Self> {
         let run = read_run_config(dir)?;
-        let fresh = QNetwork::new(&run.train.network, run.channels, device, 0);
-        let network = load_network(&dir.join(MODEL_FILE), fresh)?;
-        Ok(Self { run, network })
+        let fresh = || QNetwork::new(&run.train.network, run.channels, device, 0);
+        let network = load_network(&dir.join(MODEL_FILE), fresh())?;
+        let target_path = dir.join(TARGET_FILE);
+        let target = match target_path.exists() {
+            true => Some(load_network(&target_path, fresh())?),
+            false => None,
+        };
+        Ok(Self {
+            run,
+            network,
+            target,
+        })
     }
 
     /// The scenario as this model sees it (its screen size), or why it cannot play it.
@@ -129,13 +151,22 @@ impl Model {
         Ok(self.run.train.network.observe(scenario))
     }
 
+    /// The greedy policy, with the target network valuing its choices as in training.
     pub fn policy(&self, scenario: &Scenario) -> Policy {
+        let network = &self.run.train.network;
+        let size = network.screen_size as usize;
         Policy::new(
             &self.network,
+            self.target.as_ref(),
             InputSpec {
                 features: scenario.features.clone(),
                 channels: self.run.channels,
-                size: self.run.train.network.screen_size as usize,
+                size,
+            },
+            GreedyRule {
+                selection: self.run.train.learning.selection,
+                heads: network.screen_heads,
+                pixels: size * size,
             },
         )
     }

@@ -1,5 +1,25 @@
-//! The training loop (SPEC §7, train): acting in a `VecEnv`, storing transitions,
-//! learning batches, target copies, metrics, checkpoints and a final evaluation.
+//! The training loop: acting in a `VecEnv`, storing transitions, learning batches,
+//! target copies, metrics, checkpoints and a final evaluation.
+//!
+//! The algorithm, with the function that does each step:
+//!
+//! ```text
+//! Q, Q_target <- a fresh network (QNetwork::new), copied        Learner::new
+//! for each round of the environments, until `steps` env steps:  Trainer::step
+//!     epsilon <- schedule(step) (1 during the random warm-up)  ExplorationConfig::epsilon
+//!     per env: a <- greedy a by the rule (Q chooses,           Policy::act, GreedyRule::choose
+//!              Q_target values), or random with prob. epsilon
+//!     step every env; store (s, a, R, s', available(s'), done)  NStepBuffer::push,
+//!         with R the n-step return                              ReplayMemory::push
+//!     for each multiple of `train_every` passed:                learn_due, crossed
+//!         batch, weights <- prioritized sample (beta annealed)  ReplayMemory::sample
+//!         a' <- greedy in s' by the same rule                   Learner::learn
+//!         y  <- R + gamma^n (1 - done) mean_d m'_d Q_target_d(s', a'_d)
+//!         loss <- sum_d mean over users of w m_d Huber(y - Q_d(s, a_d))  component_loss
+//!         Adam step on loss; priorities <- mean_d |y - Q_d|     ReplayMemory::update_priorities
+//!     at each multiple of `target_update` passed: Q_target <- Q  Learner::update_target
+//! evaluate the greedy policy                                    Trainer::evaluate
+//! ```
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -10,16 +30,18 @@ use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use serde::Serialize;
 
-use super::action::available_bits;
+use super::action::{COMPONENTS, available_bits};
 use super::config::TrainConfig;
 use super::learner::Learner;
 use super::network::QNetwork;
-use super::policy::{Decision, DqnPlayer, InputSpec, Policy};
-use super::replay::{ReplayMemory, Transition};
+use super::policy::{Decision, DqnPlayer, Exploration, InputSpec, Policy};
+use super::replay::{NStepBuffer, ReplayMemory, Transition};
 use super::run::{
     self, CONFIG_FILE, CheckpointInfo, EVAL_FILE, METRICS_FILE, RunConfig, save_checkpoint,
 };
-use crate::env::{Env, FunctionId, Observation, SparseState, TimeStep, VecEnv, env_seed};
+use crate::env::{
+    Env, FunctionId, Layer, Observation, PLAYER_ENEMY, SparseState, TimeStep, VecEnv, env_seed,
+};
 use crate::eval::{self, EvalRow};
 use crate::scenario::Scenario;
 use crate::sim::Outcome;
@@ -73,13 +95,29 @@ pub struct EpisodeRecord {
     /// Mean loss of the learning batches since the previous episode ended (empty before
     /// learning starts).
     pub mean_loss: Option<f32>,
-    /// Mean Q of the greedy function over the episode's greedy steps.
+    /// Mean score of the greedy function over the episode's greedy steps.
     pub mean_q: Option<f32>,
     pub no_op: f32,
     pub select_rect: f32,
     pub select_army: f32,
     pub attack_screen: f32,
     pub move_screen: f32,
+    /// Share of the episode's attack_screen clicks (greedy or random) on an enemy pixel.
+    pub attack_on_enemy: Option<f32>,
+    /// Score of select_army minus score of no_op in the episode's first state: the
+    /// no-op fixed point shows as a gap near or below zero.
+    pub select_army_gap: f32,
+    /// Mean over the episode's steps of each head's Q spread (max - min in the state).
+    pub function_spread: f32,
+    pub screen_spread: f32,
+    pub screen2_spread: f32,
+    /// Share of the episode's steps at which the greedy action's function was each one,
+    /// explored steps included (what the policy would have done).
+    pub greedy_no_op: f32,
+    pub greedy_select_rect: f32,
+    pub greedy_select_army: f32,
+    pub greedy_attack_screen: f32,
+    pub greedy_move_screen: f32,
 }
 
 /// What an environment has done in its current episode.
@@ -88,12 +126,46 @@ struct EpisodeTally {
     reward: f32,
     length: u32,
     functions: [u32; FunctionId::ALL.len()],
+    greedy_functions: [u32; FunctionId::ALL.len()],
     q_sum: f64,
     q_steps: u32,
+    attacks: u32,
+    attacks_on_enemy: u32,
+    select_army_gap: f32,
+    spread_sum: [f64; COMPONENTS],
     /// Losses of the learner updates made while this episode ran (every lane's episode
     /// shares them: one learner serves all).
     loss_sum: f64,
     loss_updates: u32,
+}
+
+impl EpisodeTally {
+    /// One step: the decision taken in `observation` and the reward it brought.
+    fn count(&mut self, decision: &Decision, reward: f32, observation: &Observation, size: usize) {
+        let greedy = &decision.greedy;
+        if self.length == 0 {
+            let score = |f: FunctionId| greedy.scores[f.index()];
+            self.select_army_gap = score(FunctionId::SelectArmy) - score(FunctionId::NoOp);
+        }
+        self.reward += reward;
+        self.length += 1;
+        self.functions[decision.action.function as usize] += 1;
+        self.greedy_functions[greedy.action.function as usize] += 1;
+        if !decision.explored {
+            self.q_sum += greedy.scores[greedy.action.function as usize] as f64;
+            self.q_steps += 1;
+        }
+        for (sum, spread) in self.spread_sum.iter_mut().zip(decision.spread) {
+            *sum += spread as f64;
+        }
+        if decision.action.function_id() == FunctionId::AttackScreen {
+            let pixel = decision.action.screen as usize;
+            self.attacks += 1;
+            self.attacks_on_enemy += u32::from(
+                observation.at(Layer::PlayerRelative, pixel % size, pixel / size) == PLAYER_ENEMY,
+            );
+        }
+    }
 }
 
 struct Lane {
@@ -103,6 +175,7 @@ struct Lane {
     observation: Arc<Observation>,
     state: Arc<SparseState>,
     tally: EpisodeTally,
+    pending: NStepBuffer,
 }
 
 pub struct Trainer {
@@ -130,6 +203,12 @@ fn outcome_name(outcome: Outcome) -> &'static str {
         Outcome::Draw => "draw",
         Outcome::Loss => "loss",
     }
+}
+
+/// How many multiples of `every` lie in (before, now]: the learning batches or target
+/// copies that the env steps from `before` to `now` made due.
+fn crossed(before: u64, now: u64, every: u64) -> u64 {
+    now / every - before / every
 }
 
 impl Trainer {
@@ -171,6 +250,7 @@ impl Trainer {
         let learner = Learner::new(
             network,
             config.learning.clone(),
+            config.network.screen_heads,
             options.device.clone(),
             input.clone(),
         );
@@ -196,6 +276,7 @@ impl Trainer {
                 )),
                 observation: first.observation,
                 tally: EpisodeTally::default(),
+                pending: NStepBuffer::new(config.learning.n_step, config.learning.discount),
             })
             .collect();
         let memory = ReplayMemory::new(config.replay.capacity, config.replay.priorities());
@@ -261,27 +342,41 @@ impl Trainer {
     }
 
     pub fn epsilon(&self) -> f64 {
-        if self.env_steps < self.options.config.learning.learning_starts {
-            1.0
-        } else {
-            self.options
-                .config
-                .exploration
-                .epsilon(self.env_steps, self.options.steps)
-        }
+        let config = &self.options.config;
+        config.exploration.epsilon(
+            self.env_steps,
+            self.options.steps,
+            config.learning.learning_starts,
+        )
+    }
+
+    /// The acting policy: the online network chooses, the target network values.
+    pub fn policy(&self) -> Policy {
+        Policy::new(
+            &self.learner.online,
+            Some(&self.learner.target),
+            self.input.clone(),
+            self.learner.rule(),
+        )
     }
 
     /// One step of every environment, then the learning batches and target copies due.
     pub fn step(&mut self) -> anyhow::Result<Vec<EpisodeRecord>> {
         let epsilon = self.epsilon();
-        let policy = Policy::new(&self.learner.online, self.input.clone());
+        let policy = self.policy();
+        let exploring = &self.options.config.exploration;
+        let exploration = Exploration {
+            epsilon,
+            keep_greedy_pixel: exploring.keep_greedy_pixel,
+            random_ties: exploring.random_ties,
+        };
         let states: Vec<&SparseState> = self.lanes.iter().map(|l| &*l.state).collect();
         let available: Vec<u8> = self
             .lanes
             .iter()
             .map(|l| available_bits(&l.observation.available_actions))
             .collect();
-        let decisions: Vec<Decision> = policy.act(&states, &available, epsilon, &mut self.rng);
+        let decisions: Vec<Decision> = policy.act(&states, &available, exploration, &mut self.rng);
         let size = self.input.size;
         let features = &self.input.features;
         let steps = self.envs.run(|i, env| {
@@ -292,29 +387,26 @@ impl Trainer {
         let mut finished = Vec::new();
         for (i, result) in steps.into_iter().enumerate() {
             let (step, next_state) = result.context("the policy chose an invalid action")?;
-            let decision = decisions[i];
-            self.memory.push(Transition {
-                state: self.lanes[i].state.clone(),
-                action: decision.action,
-                reward: step.reward,
-                next_state: next_state.clone(),
-                next_available: available_bits(&step.observation.available_actions),
-                terminal: step.last(),
-            });
-            let tally = &mut self.lanes[i].tally;
-            tally.reward += step.reward;
-            tally.length += 1;
-            tally.functions[decision.action.function as usize] += 1;
-            if let Some(q) = decision.greedy_q {
-                tally.q_sum += q as f64;
-                tally.q_steps += 1;
+            let decision = &decisions[i];
+            let lane = &mut self.lanes[i];
+            for transition in lane.pending.push(
+                lane.state.clone(),
+                decision.action,
+                step.reward,
+                &next_state,
+                available_bits(&step.observation.available_actions),
+                step.last(),
+            ) {
+                self.memory.push(transition);
             }
+            lane.tally.count(decision, step.reward, &lane.observation, size);
             self.env_steps += 1;
+            let lane = &mut self.lanes[i];
             if let Some(outcome) = step.outcome {
                 finished.push(self.finish_episode(i, outcome, epsilon));
             } else {
-                self.lanes[i].observation = step.observation;
-                self.lanes[i].state = next_state;
+                lane.observation = step.observation;
+                lane.state = next_state;
             }
         }
         self.learn_due()?;
@@ -325,13 +417,10 @@ impl Trainer {
     fn finish_episode(&mut self, i: usize, outcome: Outcome, epsilon: f64) -> EpisodeRecord {
         self.episodes += 1;
         let tally = std::mem::take(&mut self.lanes[i].tally);
-        let share = |f: FunctionId| {
-            let index = FunctionId::ALL
-                .iter()
-                .position(|g| *g == f)
-                .expect("a function");
-            tally.functions[index] as f32 / tally.length.max(1) as f32
-        };
+        let steps = tally.length.max(1) as f32;
+        let share = |f: FunctionId| tally.functions[f.index()] as f32 / steps;
+        let greedy_share = |f: FunctionId| tally.greedy_functions[f.index()] as f32 / steps;
+        let spread = |d: usize| (tally.spread_sum[d] / steps as f64) as f32;
         let score = match outcome {
             Outcome::Win => 1.0,
             Outcome::Draw => 0.5,
@@ -358,6 +447,17 @@ impl Trainer {
             select_army: share(FunctionId::SelectArmy),
             attack_screen: share(FunctionId::AttackScreen),
             move_screen: share(FunctionId::MoveScreen),
+            attack_on_enemy: (tally.attacks > 0)
+                .then(|| tally.attacks_on_enemy as f32 / tally.attacks as f32),
+            select_army_gap: tally.select_army_gap,
+            function_spread: spread(0),
+            screen_spread: spread(1),
+            screen2_spread: spread(2),
+            greedy_no_op: greedy_share(FunctionId::NoOp),
+            greedy_select_rect: greedy_share(FunctionId::SelectRect),
+            greedy_select_army: greedy_share(FunctionId::SelectArmy),
+            greedy_attack_screen: greedy_share(FunctionId::AttackScreen),
+            greedy_move_screen: greedy_share(FunctionId::MoveScreen),
         };
         let pick = if self.options.scenarios.len() > 1 {
             self.rng.random_range(0..self.options.scenarios.len())
@@ -384,8 +484,7 @@ impl Trainer {
         if now < learning.learning_starts || self.memory.len() < learning.batch_size {
             return Ok(());
         }
-        let start = before.max(learning.learning_starts);
-        let batches = now / learning.train_every - start / learning.train_every;
+        let batches = crossed(before.max(learning.learning_starts), now, learning.train_every);
         let beta = self.options.config.replay.beta(now, self.options.steps);
         for _ in 0..batches {
             let sample = self.memory.sample(learning.batch_size, beta, &mut self.rng);
@@ -406,7 +505,7 @@ impl Trainer {
             }
             self.updates += 1;
         }
-        if now / learning.target_update > before / learning.target_update {
+        if crossed(before, now, learning.target_update) > 0 {
             self.learner.update_target();
         }
         Ok(())
@@ -427,7 +526,7 @@ impl Trainer {
     pub fn checkpoint(&self, finished: bool) -> anyhow::Result<()> {
         if let Some(dir) = &self.options.out {
             let probe: Vec<&SparseState> = self.lanes.iter().map(|l| &*l.state).collect();
-            let q = Policy::new(&self.learner.online, self.input.clone()).q_values(&probe);
+            let q = self.policy().q_values(&probe);
             anyhow::ensure!(
                 q.iter().flatten().flatten().all(|v| v.is_finite()),
                 "the network's Q values are no longer finite at env step {}; {STOPPED}",
@@ -436,6 +535,7 @@ impl Trainer {
             save_checkpoint(
                 dir,
                 &self.learner.online,
+                &self.learner.target,
                 &CheckpointInfo {
                     env_steps: self.env_steps,
                     episodes: self.episodes,
@@ -478,7 +578,7 @@ impl Trainer {
     pub fn evaluate(&self) -> anyhow::Result<Vec<EvalRow>> {
         let episodes = self.options.config.eval_episodes;
         let mut rows = Vec::new();
-        let policy = Policy::new(&self.learner.online, self.input.clone());
+        let policy = self.policy();
         for scenario in &self.options.scenarios {
             let scenario = self.options.config.network.observe(scenario);
             rows.push(evaluate_policy(

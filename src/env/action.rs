@@ -25,6 +25,14 @@ impl FunctionId {
         self as u16
     }
 
+    /// Position in `ALL` (the network's function index).
+    pub fn index(self) -> usize {
+        Self::ALL
+            .iter()
+            .position(|f| *f == self)
+            .expect("every function is in ALL")
+    }
+
     pub fn from_id(id: u16) -> Option<Self> {
         Self::ALL.into_iter().find(|f| f.id() == id)
     }

@@ -31,6 +31,23 @@ struct Episode {
     select_army: f64,
     attack_screen: f64,
     move_screen: f64,
+    /// Diagnostics; absent from the metrics of runs made before they existed.
+    #[serde(default)]
+    attack_on_enemy: Option<f64>,
+    #[serde(default)]
+    select_army_gap: Option<f64>,
+    #[serde(default)]
+    screen_spread: Option<f64>,
+    #[serde(default)]
+    greedy_no_op: Option<f64>,
+    #[serde(default)]
+    greedy_select_rect: Option<f64>,
+    #[serde(default)]
+    greedy_select_army: Option<f64>,
+    #[serde(default)]
+    greedy_attack_screen: Option<f64>,
+    #[serde(default)]
+    greedy_move_screen: Option<f64>,
 }
 
 fn read_metrics(dir: &Path) -> anyhow::Result<Vec<Episode>> {
@@ -288,18 +305,25 @@ pub fn write_report(plan: &Plan, command_line: &str) -> anyhow::Result<(PathBuf,
     md += "\n## Training curves\n\n";
     md += "Episode reward divided by the player's units at the episode's start, averaged \
            over the last 100 episodes; one line per replicate, the best (highest final \
-           value) in red. Beside it, the best replicate's share of each action function.\n\n";
+           value) in red. Beside it, the best replicate's share of each action function; \
+           then its diagnostics: the share of steps at which the greedy action had each \
+           function (a model that collapsed to the idle player shows greedy no_op near 1), \
+           the share of attack clicks on an enemy pixel, and, on their own scale, the score \
+           of select_army minus that of no_op in each episode's first state and the screen \
+           head's Q spread.\n\n";
     for (group, facts) in plan.groups.iter().zip(&facts) {
         if facts.iter().all(|f| f.episodes.is_empty()) {
             continue;
         }
-        let (reward, functions) = plot_group(plan, group, facts)?;
+        let [reward, functions, greedy, values] = plot_group(plan, group, facts)?;
         let _ = writeln!(
             md,
-            "### {}\n\n![reward]({}) ![functions]({})\n",
+            "### {}\n\n![reward]({}) ![functions]({})\n![greedy]({}) ![values]({})\n",
             group.name,
             plan.relative(&reward),
-            plan.relative(&functions)
+            plan.relative(&functions),
+            plan.relative(&greedy),
+            plan.relative(&values)
         );
     }
     let path = out.join(REPORT_FILE);
@@ -472,12 +496,22 @@ fn evaluation_section(plan: &Plan, name: &str) -> anyhow::Result<String> {
     Ok(md)
 }
 
-/// The reward curves of a group's replicates and the best one's action-function shares.
-fn plot_group(
-    plan: &Plan,
-    group: &Group,
-    facts: &[RunFacts],
-) -> anyhow::Result<(PathBuf, PathBuf)> {
+/// Trailing means of a diagnostic over the episodes that have it.
+fn smoothed_where(
+    episodes: &[Episode],
+    value: impl Fn(&Episode) -> Option<f64>,
+) -> Vec<(f64, f64)> {
+    let with: Vec<Episode> = episodes
+        .iter()
+        .filter(|e| value(e).is_some())
+        .cloned()
+        .collect();
+    smoothed(&with, |e| value(e).expect("filtered"))
+}
+
+/// The reward curves of a group's replicates; the best one's action-function shares,
+/// greedy shares and value diagnostics.
+fn plot_group(plan: &Plan, group: &Group, facts: &[RunFacts]) -> anyhow::Result<[PathBuf; 4]> {
     let lines: Vec<Line> = group
         .models
         .iter()
@@ -520,15 +554,48 @@ fn plot_group(
         })
         .collect();
     let functions = plots.join(format!("{}-functions.png", file_name(&group.name)));
+    let seed = group.seeds[best];
     line_chart(
         &functions,
-        &format!(
-            "{} seed {}: action functions (share of steps)",
-            group.name, group.seeds[best]
-        ),
+        &format!("{} seed {seed}: action functions (share of steps)", group.name),
         "share of agent steps",
         &lines,
         None,
     )?;
-    Ok((reward, functions))
+    type Diagnostic = fn(&Episode) -> Option<f64>;
+    let chart = |suffix: &str, title: &str, axis: &str, series: &[(&str, Diagnostic)]| {
+        let lines: Vec<Line> = series
+            .iter()
+            .map(|(name, value)| Line {
+                label: name.to_string(),
+                points: smoothed_where(episodes, value),
+            })
+            .collect();
+        let path = plots.join(format!("{}-{suffix}.png", file_name(&group.name)));
+        line_chart(&path, &format!("{} seed {seed}: {title}", group.name), axis, &lines, None)
+            .map(|()| path)
+    };
+    let greedy = chart(
+        "greedy",
+        "greedy action's function, attacks on enemies",
+        "share",
+        &[
+            ("greedy no_op", |e| e.greedy_no_op),
+            ("greedy select_rect", |e| e.greedy_select_rect),
+            ("greedy select_army", |e| e.greedy_select_army),
+            ("greedy attack_screen", |e| e.greedy_attack_screen),
+            ("greedy move_screen", |e| e.greedy_move_screen),
+            ("attack clicks on an enemy", |e| e.attack_on_enemy),
+        ],
+    )?;
+    let values = chart(
+        "values",
+        "first-state score gap, screen Q spread",
+        "Q",
+        &[
+            ("select_army - no_op (first state)", |e| e.select_army_gap),
+            ("screen head spread", |e| e.screen_spread),
+        ],
+    )?;
+    Ok([reward, functions, greedy, values])
 }

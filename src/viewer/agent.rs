@@ -3,7 +3,7 @@
 
 use anyhow::Context;
 
-use crate::agent::action::{COMPONENTS, available_bits};
+use crate::agent::action::{COMPONENTS, SCREEN, available_bits, screen_head};
 use crate::agent::policy::Policy;
 use crate::agent::run::Model;
 use crate::env::{Action, Observation, SparseState};
@@ -83,13 +83,16 @@ impl Agent {
                     obs.size
                 );
                 let state = SparseState::from_compact(&obs.compact(&spec.features));
-                let q = policy
-                    .q_values(&[&state])
+                let (greedy, mut q) = policy
+                    .greedy(&[&state], &[available_bits(&obs.available_actions)])
                     .pop()
                     .context("one row of Q values")?;
-                let decision = Policy::greedy(&q, available_bits(&obs.available_actions));
+                // The screen heat map shows the head the chosen function reads.
+                let pixels = policy.rule.pixels;
+                let head = screen_head(greedy.action.function, policy.rule.heads) * pixels;
+                q[SCREEN] = q[SCREEN][head..head + pixels].to_vec();
                 Ok(Decision {
-                    action: decision.action.to_action(spec.size),
+                    action: greedy.action.to_action(spec.size),
                     q: Some(q),
                 })
             }
