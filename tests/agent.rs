@@ -314,7 +314,8 @@ fn dueling_heads_have_the_component_shapes() {
     let scenario = common::scenario("4m");
     let input = tiny_input(&scenario);
     let device = Device::flex();
-    let network = QNetwork::new(&TrainConfig::tiny().network, input.channels, &device, 0);
+    let shared = TrainConfig::tiny().with_options(false).network;
+    let network = QNetwork::new(&shared, input.channels, &device, 0);
     let states = observed_states(&input, 3);
     let q = network.forward(state_batch(states.iter(), &input, &device));
     let pixels = input.size * input.size;
@@ -325,7 +326,11 @@ fn dueling_heads_have_the_component_shapes() {
     per_function.screen_heads = ScreenHeads::PerFunction;
     let network = QNetwork::new(&per_function, input.channels, &device, 0);
     let q = network.forward(state_batch(states.iter(), &input, &device));
-    assert_eq!(q.components[1].dims(), [3, 3 * pixels], "select_rect, attack, move");
+    assert_eq!(
+        q.components[1].dims(),
+        [3, 3 * pixels],
+        "select_rect, attack, move"
+    );
     // Each head is its own dueling combination: its advantages average to V.
     let screen = values(q.components[1].clone());
     let head_means: Vec<f32> = screen[..3 * pixels]
@@ -569,7 +574,12 @@ fn contextual_bandit(config: &TrainConfig) -> Vec<ComponentAction> {
         assert!(loss.is_finite());
     }
     learner.update_target();
-    let policy = Policy::new(&learner.online, Some(&learner.target), input, learner.rule());
+    let policy = Policy::new(
+        &learner.online,
+        Some(&learner.target),
+        input,
+        learner.rule(),
+    );
     policy
         .greedy(&[&*states[0], &*states[7]], &[0b11111, 0b11111])
         .into_iter()
@@ -584,9 +594,9 @@ fn the_learner_finds_that_attacking_the_paying_pixel_beats_selecting() {
     let _turn = serial();
     // Attack at the goal (2.0) beats select_army (1.0) once each function is scored by
     // its own components and the attack pixel has a head of its own.
-    let mut config = TrainConfig::tiny();
-    config.learning.selection = Selection::Joint;
-    config.network.screen_heads = ScreenHeads::PerFunction;
+    let config = TrainConfig::tiny();
+    assert_eq!(config.learning.selection, Selection::Joint);
+    assert_eq!(config.network.screen_heads, ScreenHeads::PerFunction);
     for action in contextual_bandit(&config) {
         assert_eq!(action.function, 3, "attack_screen: {action:?}");
         assert_eq!(action.screen, BANDIT_GOAL, "the paying pixel");
@@ -599,7 +609,7 @@ fn the_reference_rule_prefers_selecting_in_the_bandit_the_no_op_fixed_point() {
     // The function head alone values attack_screen at the data's pixels (mostly not the
     // goal: 0.25 * 2 + 0.75 * 0.2 = 0.65 < 1): the reference's greedy policy never
     // attacks where it pays. This is the failure the options above exist for.
-    for action in contextual_bandit(&TrainConfig::tiny()) {
+    for action in contextual_bandit(&TrainConfig::tiny().with_options(false)) {
         assert_eq!(action.function, 2, "select_army: {action:?}");
     }
 }
@@ -710,7 +720,11 @@ fn n_step_returns_sum_discounted_rewards_and_flush_at_the_end() {
     for (i, (t, (reward, next, terminal))) in stored.iter().zip(expected).enumerate() {
         assert!(Arc::ptr_eq(&t.state, &states[i]));
         assert!(Arc::ptr_eq(&t.next_state, &states[next]), "transition {i}");
-        assert!(close(t.reward, reward, 1e-6), "transition {i}: {}", t.reward);
+        assert!(
+            close(t.reward, reward, 1e-6),
+            "transition {i}: {}",
+            t.reward
+        );
         assert_eq!(t.terminal, terminal);
     }
 }
@@ -870,25 +884,12 @@ fn several_scenarios_are_drawn_per_episode_and_others_refused() {
     );
 }
 
-/// The learner's options all on: joint selection, per-function screen heads,
-/// component-wise exploration, 3-step returns, linear epsilon from the warm-up's end.
-fn all_options(mut config: TrainConfig) -> TrainConfig {
-    config.network.screen_heads = ScreenHeads::PerFunction;
-    config.learning.selection = Selection::Joint;
-    config.learning.n_step = 3;
-    config.exploration.keep_greedy_pixel = 0.5;
-    config.exploration.schedule = skirmish::agent::config::Schedule::Linear;
-    config.exploration.from_warmup_end = true;
-    config.exploration.random_ties = true;
-    config
-}
-
 #[test]
 fn a_short_training_run_leaves_the_no_op_fixed_point_and_beats_the_idle_player() {
     let _turn = serial();
     // On 32z the idle player (NA) nearly never wins (0.000 in 1,000 episodes) and any
     // army that attacks does better (RA 0.337): a policy stuck at "do nothing" fails.
-    let mut config = all_options(TrainConfig::tiny());
+    let mut config = TrainConfig::tiny();
     config.eval_episodes = 100;
     let trainer = Trainer::new(options(&["32z"], config, 4_000)).unwrap();
     let (_, rows) = trainer.run(&indicatif::ProgressBar::hidden()).unwrap();

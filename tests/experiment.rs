@@ -203,7 +203,7 @@ fn tiny_experiment_runs_resumes_and_emits_equivalent_jobs() {
 
     // Curves: PNG files, one reward and one action-function chart per group.
     for group in ["runs-4m", "grow--stage1-4m", "grow--stage2-8m"] {
-        for kind in ["reward", "functions"] {
+        for kind in ["reward", "functions", "greedy", "values"] {
             let png = std::fs::read(direct.join(format!("plots/{group}-{kind}.png"))).unwrap();
             assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
             assert!(png.len() > 5_000, "{group}-{kind}.png is nearly empty");

@@ -1,4 +1,4 @@
-//! Actions as the network's components see them (SPEC §6): a function index and one
+//! Actions as the network's components see them: a function index and one
 //! pixel index per screen argument.
 
 use super::config::ScreenHeads;
@@ -70,15 +70,12 @@ pub fn screen_head(function: u8, heads: ScreenHeads) -> usize {
         ScreenHeads::Shared => 0,
         ScreenHeads::PerFunction => {
             let f = FunctionId::ALL[function as usize];
-            POINTING
-                .iter()
-                .position(|p| *p == f)
-                .unwrap_or_else(|| {
-                    POINTING
-                        .iter()
-                        .position(|p| *p == FunctionId::AttackScreen)
-                        .expect("attack_screen points")
-                })
+            POINTING.iter().position(|p| *p == f).unwrap_or_else(|| {
+                POINTING
+                    .iter()
+                    .position(|p| *p == FunctionId::AttackScreen)
+                    .expect("attack_screen points")
+            })
         }
     }
 }

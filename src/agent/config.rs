@@ -24,7 +24,7 @@ pub struct TrainConfig {
     pub eval_episodes: u32,
 }
 
-/// The reference architecture with every size a parameter (SPEC §6, network).
+/// The reference architecture with every size a parameter.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NetworkConfig {
@@ -221,7 +221,7 @@ impl ReplayConfig {
 pub const PRESETS: [&str; 3] = ["reference", "cpu", "tiny"];
 
 impl TrainConfig {
-    /// The reference work's network and hyperparameters (SPEC §6): needs a GPU.
+    /// The reference work's network and hyperparameters: needs a GPU.
     pub fn reference() -> Self {
         Self {
             network: NetworkConfig {
@@ -281,11 +281,36 @@ impl TrainConfig {
         }
     }
 
+    /// This configuration with the learner's options beyond the reference all switched
+    /// on (`true`: joint selection, per-function screen heads, component-wise
+    /// exploration, 3-step returns, linear epsilon from the warm-up's end, random ties)
+    /// or all off (`false`: the reference behaviour).
+    pub fn with_options(mut self, on: bool) -> Self {
+        let (n, e) = (&mut self.network, &mut self.exploration);
+        let l = &mut self.learning;
+        if on {
+            n.screen_heads = ScreenHeads::PerFunction;
+            l.selection = Selection::Joint;
+            l.n_step = 3;
+            e.keep_greedy_pixel = 0.5;
+            e.schedule = Schedule::Linear;
+        } else {
+            n.screen_heads = ScreenHeads::Shared;
+            l.selection = Selection::FunctionHead;
+            l.n_step = 1;
+            e.keep_greedy_pixel = 0.0;
+            e.schedule = Schedule::Exponential;
+        }
+        e.from_warmup_end = on;
+        e.random_ties = on;
+        self
+    }
+
     /// The same design shrunk to train at 100+ env steps/s on a 2-core CPU (burn Flex):
-    /// a 12x12 screen, a quarter of the filters, one parallel block, batch 32, and a
-    /// schedule for runs of 50k-300k steps.
+    /// a 12x12 screen, a quarter of the filters, one parallel block, batch 32, a
+    /// schedule for runs of 50k-300k steps, and the learner's options on.
     pub fn cpu() -> Self {
-        let mut config = Self::reference();
+        let mut config = Self::reference().with_options(true);
         config.network = NetworkConfig {
             screen_size: 12,
             trunk: vec![
@@ -301,7 +326,7 @@ impl TrainConfig {
             screen_filters: 4,
             pool: 2,
             dense: vec![64],
-            screen_heads: ScreenHeads::Shared,
+            screen_heads: config.network.screen_heads,
         };
         config.learning.batch_size = 32;
         config.learning.target_update = 2_000;
@@ -329,7 +354,7 @@ impl TrainConfig {
             screen_filters: 4,
             pool: 2,
             dense: vec![32],
-            screen_heads: ScreenHeads::Shared,
+            screen_heads: config.network.screen_heads,
         };
         config.learning.batch_size = 32;
         config.learning.target_update = 500;

@@ -1,5 +1,5 @@
 //! The greedy component action in one state, the same rule for acting and for the
-//! target's next action a' (docs/agent.md, acting and learning).
+//! target's next action a'.
 //!
 //! Two networks' Q values take part: the *chooser*'s pick each component's best index
 //! and the *evaluator*'s value them (double DQN: online chooses, target evaluates; when
@@ -44,7 +44,11 @@ pub fn first_of_ties() -> Option<&'static mut rand_pcg::Pcg64Mcg> {
 
 /// Index of the largest value; exact ties go to the first index, or to a uniformly
 /// random one of them when `ties` is given.
-pub fn best_index(values: &[f32], allowed: impl Fn(usize) -> bool, ties: Option<&mut impl Rng>) -> usize {
+pub fn best_index(
+    values: &[f32],
+    allowed: impl Fn(usize) -> bool,
+    ties: Option<&mut impl Rng>,
+) -> usize {
     let mut best: Option<usize> = None;
     let mut tied = 0u32;
     let mut ties = ties;
@@ -105,9 +109,8 @@ impl GreedyRule {
                     screen,
                     screen2,
                 };
-                let values = [FUNCTION, SCREEN, SCREEN2].map(|d| {
-                    evaluator[d][action.output_index(d, self.heads, self.pixels)]
-                });
+                let values = [FUNCTION, SCREEN, SCREEN2]
+                    .map(|d| evaluator[d][action.output_index(d, self.heads, self.pixels)]);
                 (action, values)
             })
             .collect();

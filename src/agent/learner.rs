@@ -1,5 +1,5 @@
 //! One learning batch: the double-DQN target with component masks, the three loss
-//! formulas, new priorities, an Adam step. Reads as the maths in docs/agent.md.
+//! formulas, new priorities, an Adam step.
 
 use burn::module::Module;
 use burn::nn::loss::HuberLossConfig;
@@ -79,8 +79,7 @@ pub fn component_loss(
             (huber.forward_residuals(y - mean_q) * weight).mean()
         }
         _ => {
-            let weighted =
-                huber.forward_residuals(targets - taken_q) * taken_mask.clone() * weight;
+            let weighted = huber.forward_residuals(targets - taken_q) * taken_mask.clone() * weight;
             let users = taken_mask.sum_dim(0).clamp_min(1.0);
             (weighted.sum_dim(0) / users).sum()
         }
@@ -171,7 +170,12 @@ impl Learner {
             .iter()
             .enumerate()
             .map(|(i, t)| {
-                rule.choose(&chooser[i], &evaluator[i], t.next_available, first_of_ties())
+                rule.choose(
+                    &chooser[i],
+                    &evaluator[i],
+                    t.next_available,
+                    first_of_ties(),
+                )
             })
             .collect();
 
@@ -187,14 +191,21 @@ impl Learner {
         let inputs = LossInputs {
             taken_q: gather_components(&q, taken),
             next_q: rows(next.iter().map(|g| g.values), &device),
-            taken_mask: rows(batch.iter().map(|t| component_mask(t.action.function)), &device),
-            next_mask: rows(next.iter().map(|g| component_mask(g.action.function)), &device),
+            taken_mask: rows(
+                batch.iter().map(|t| component_mask(t.action.function)),
+                &device,
+            ),
+            next_mask: rows(
+                next.iter().map(|g| component_mask(g.action.function)),
+                &device,
+            ),
             reward: vector(batch.iter().map(|t| t.reward), &device),
             terminal: vector(batch.iter().map(|t| f32::from(t.terminal)), &device),
             weight: vector(weights.iter().copied(), &device),
         };
         let discount = self.config.discount.powi(self.config.n_step as i32);
-        let (loss, td) = component_loss(self.config.loss, inputs, discount, self.config.huber_delta);
+        let (loss, td) =
+            component_loss(self.config.loss, inputs, discount, self.config.huber_delta);
         let grads = GradientsParams::from_grads(loss.backward(), &self.online);
         // Modules are handles to shared tensors: the clone is cheap.
         self.online = self

@@ -116,7 +116,9 @@ impl Policy {
             .into_iter()
             .zip(available)
             .map(|((chooser, evaluator), &bits)| {
-                let greedy = self.rule.choose(&chooser, &evaluator, bits, first_of_ties());
+                let greedy = self
+                    .rule
+                    .choose(&chooser, &evaluator, bits, first_of_ties());
                 (greedy, chooser)
             })
             .collect()
@@ -170,7 +172,9 @@ impl Policy {
     ) -> ComponentAction {
         let mut action = random_action(available, self.input.size, rng);
         if keep_greedy_pixel > 0.0 {
-            let (screen, screen2) = self.rule.best_pixels(chooser, action.function, first_of_ties());
+            let (screen, screen2) =
+                self.rule
+                    .best_pixels(chooser, action.function, first_of_ties());
             if rng.random_bool(keep_greedy_pixel) {
                 action.screen = screen;
             }

@@ -1,5 +1,5 @@
 //! Replay memory: a ring of compactly stored transitions, sampled uniformly or in
-//! proportion to priority through a sum tree (SPEC §6, prioritized replay).
+//! proportion to priority through a sum tree.
 
 use std::sync::Arc;
 

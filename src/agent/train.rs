@@ -399,7 +399,8 @@ impl Trainer {
             ) {
                 self.memory.push(transition);
             }
-            lane.tally.count(decision, step.reward, &lane.observation, size);
+            lane.tally
+                .count(decision, step.reward, &lane.observation, size);
             self.env_steps += 1;
             let lane = &mut self.lanes[i];
             if let Some(outcome) = step.outcome {
@@ -484,7 +485,11 @@ impl Trainer {
         if now < learning.learning_starts || self.memory.len() < learning.batch_size {
             return Ok(());
         }
-        let batches = crossed(before.max(learning.learning_starts), now, learning.train_every);
+        let batches = crossed(
+            before.max(learning.learning_starts),
+            now,
+            learning.train_every,
+        );
         let beta = self.options.config.replay.beta(now, self.options.steps);
         for _ in 0..batches {
             let sample = self.memory.sample(learning.batch_size, beta, &mut self.rng);

@@ -557,7 +557,10 @@ fn plot_group(plan: &Plan, group: &Group, facts: &[RunFacts]) -> anyhow::Result<
     let seed = group.seeds[best];
     line_chart(
         &functions,
-        &format!("{} seed {seed}: action functions (share of steps)", group.name),
+        &format!(
+            "{} seed {seed}: action functions (share of steps)",
+            group.name
+        ),
         "share of agent steps",
         &lines,
         None,
@@ -572,8 +575,14 @@ fn plot_group(plan: &Plan, group: &Group, facts: &[RunFacts]) -> anyhow::Result<
             })
             .collect();
         let path = plots.join(format!("{}-{suffix}.png", file_name(&group.name)));
-        line_chart(&path, &format!("{} seed {seed}: {title}", group.name), axis, &lines, None)
-            .map(|()| path)
+        line_chart(
+            &path,
+            &format!("{} seed {seed}: {title}", group.name),
+            axis,
+            &lines,
+            None,
+        )
+        .map(|()| path)
     };
     let greedy = chart(
         "greedy",
