@@ -9,6 +9,7 @@
 //! - [`learner`]: targets, the three loss formulas, the optimizer step.
 //! - [`replay`]: replay memory with a sum tree.
 //! - [`policy`]: epsilon-greedy acting; the trained policy as a `Player`.
+//! - [`metrics`]: what `metrics.csv` records per episode, diagnostics included.
 //! - [`train`]: the training loop; [`run`]: run directories and checkpoints.
 
 pub mod action;
@@ -17,6 +18,7 @@ pub mod config;
 pub mod device;
 pub mod greedy;
 pub mod learner;
+pub mod metrics;
 pub mod network;
 pub mod policy;
 pub mod replay;

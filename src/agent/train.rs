@@ -28,20 +28,18 @@ use anyhow::Context;
 use burn::tensor::Device;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
-use serde::Serialize;
 
-use super::action::{COMPONENTS, available_bits};
+use super::action::available_bits;
 use super::config::TrainConfig;
 use super::learner::Learner;
+use super::metrics::{EpisodeContext, EpisodeTally, MetricsRow, outcome_score};
 use super::network::QNetwork;
 use super::policy::{Decision, DqnPlayer, Exploration, InputSpec, Policy};
 use super::replay::{NStepBuffer, ReplayMemory, Transition};
 use super::run::{
     self, CONFIG_FILE, CheckpointInfo, EVAL_FILE, METRICS_FILE, RunConfig, save_checkpoint,
 };
-use crate::env::{
-    Env, FunctionId, Layer, Observation, PLAYER_ENEMY, SparseState, TimeStep, VecEnv, env_seed,
-};
+use crate::env::{Env, Observation, SparseState, TimeStep, VecEnv, env_seed};
 use crate::eval::{self, EvalRow};
 use crate::scenario::Scenario;
 use crate::sim::Outcome;
@@ -80,94 +78,6 @@ impl TrainOptions {
     }
 }
 
-/// One finished episode, as `metrics.csv` has it.
-#[derive(Debug, Clone, Serialize)]
-pub struct EpisodeRecord {
-    pub env_step: u64,
-    pub episode: u64,
-    pub scenario: String,
-    pub reward: f32,
-    pub outcome: &'static str,
-    pub length: u32,
-    /// The player's units at the episode's start (reward scales with it).
-    pub units: u32,
-    pub epsilon: f64,
-    /// Mean loss of the learning batches since the previous episode ended (empty before
-    /// learning starts).
-    pub mean_loss: Option<f32>,
-    /// Mean score of the greedy function over the episode's greedy steps.
-    pub mean_q: Option<f32>,
-    pub no_op: f32,
-    pub select_rect: f32,
-    pub select_army: f32,
-    pub attack_screen: f32,
-    pub move_screen: f32,
-    /// Share of the episode's attack_screen clicks (greedy or random) on an enemy pixel.
-    pub attack_on_enemy: Option<f32>,
-    /// Score of select_army minus score of no_op in the episode's first state: the
-    /// no-op fixed point shows as a gap near or below zero.
-    pub select_army_gap: f32,
-    /// Mean over the episode's steps of each head's Q spread (max - min in the state).
-    pub function_spread: f32,
-    pub screen_spread: f32,
-    pub screen2_spread: f32,
-    /// Share of the episode's steps at which the greedy action's function was each one,
-    /// explored steps included (what the policy would have done).
-    pub greedy_no_op: f32,
-    pub greedy_select_rect: f32,
-    pub greedy_select_army: f32,
-    pub greedy_attack_screen: f32,
-    pub greedy_move_screen: f32,
-}
-
-/// What an environment has done in its current episode.
-#[derive(Debug, Clone, Default)]
-struct EpisodeTally {
-    reward: f32,
-    length: u32,
-    functions: [u32; FunctionId::ALL.len()],
-    greedy_functions: [u32; FunctionId::ALL.len()],
-    q_sum: f64,
-    q_steps: u32,
-    attacks: u32,
-    attacks_on_enemy: u32,
-    select_army_gap: f32,
-    spread_sum: [f64; COMPONENTS],
-    /// Losses of the learner updates made while this episode ran (every lane's episode
-    /// shares them: one learner serves all).
-    loss_sum: f64,
-    loss_updates: u32,
-}
-
-impl EpisodeTally {
-    /// One step: the decision taken in `observation` and the reward it brought.
-    fn count(&mut self, decision: &Decision, reward: f32, observation: &Observation, size: usize) {
-        let greedy = &decision.greedy;
-        if self.length == 0 {
-            let score = |f: FunctionId| greedy.scores[f.index()];
-            self.select_army_gap = score(FunctionId::SelectArmy) - score(FunctionId::NoOp);
-        }
-        self.reward += reward;
-        self.length += 1;
-        self.functions[decision.action.function as usize] += 1;
-        self.greedy_functions[greedy.action.function as usize] += 1;
-        if !decision.explored {
-            self.q_sum += greedy.scores[greedy.action.function as usize] as f64;
-            self.q_steps += 1;
-        }
-        for (sum, spread) in self.spread_sum.iter_mut().zip(decision.spread) {
-            *sum += spread as f64;
-        }
-        if decision.action.function_id() == FunctionId::AttackScreen {
-            let pixel = decision.action.screen as usize;
-            self.attacks += 1;
-            self.attacks_on_enemy += u32::from(
-                observation.at(Layer::PlayerRelative, pixel % size, pixel / size) == PLAYER_ENEMY,
-            );
-        }
-    }
-}
-
 struct Lane {
     scenario: usize,
     /// The player's units when the current episode started.
@@ -196,14 +106,6 @@ pub struct Trainer {
 }
 
 const STOPPED: &str = "training stopped, the last checkpoint is kept";
-
-fn outcome_name(outcome: Outcome) -> &'static str {
-    match outcome {
-        Outcome::Win => "win",
-        Outcome::Draw => "draw",
-        Outcome::Loss => "loss",
-    }
-}
 
 /// How many multiples of `every` lie in (before, now]: the learning batches or target
 /// copies that the env steps from `before` to `now` made due.
@@ -361,7 +263,7 @@ impl Trainer {
     }
 
     /// One step of every environment, then the learning batches and target copies due.
-    pub fn step(&mut self) -> anyhow::Result<Vec<EpisodeRecord>> {
+    pub fn step(&mut self) -> anyhow::Result<Vec<MetricsRow>> {
         let epsilon = self.epsilon();
         let policy = self.policy();
         let exploring = &self.options.config.exploration;
@@ -415,51 +317,23 @@ impl Trainer {
     }
 
     /// Records lane `i`'s episode and starts its next one (on a newly drawn scenario).
-    fn finish_episode(&mut self, i: usize, outcome: Outcome, epsilon: f64) -> EpisodeRecord {
+    fn finish_episode(&mut self, i: usize, outcome: Outcome, epsilon: f64) -> MetricsRow {
         self.episodes += 1;
         let tally = std::mem::take(&mut self.lanes[i].tally);
-        let steps = tally.length.max(1) as f32;
-        let share = |f: FunctionId| tally.functions[f.index()] as f32 / steps;
-        let greedy_share = |f: FunctionId| tally.greedy_functions[f.index()] as f32 / steps;
-        let spread = |d: usize| (tally.spread_sum[d] / steps as f64) as f32;
-        let score = match outcome {
-            Outcome::Win => 1.0,
-            Outcome::Draw => 0.5,
-            Outcome::Loss => 0.0,
-        };
         if self.recent_scores.len() == 100 {
             self.recent_scores.pop_front();
         }
-        self.recent_scores.push_back(score);
-        let record = EpisodeRecord {
-            env_step: self.env_steps,
-            episode: self.episodes,
-            scenario: self.options.scenarios[self.lanes[i].scenario].name.clone(),
-            reward: tally.reward,
-            outcome: outcome_name(outcome),
-            length: tally.length,
-            units: self.lanes[i].units,
-            epsilon,
-            mean_loss: (tally.loss_updates > 0)
-                .then(|| (tally.loss_sum / tally.loss_updates as f64) as f32),
-            mean_q: (tally.q_steps > 0).then(|| (tally.q_sum / tally.q_steps as f64) as f32),
-            no_op: share(FunctionId::NoOp),
-            select_rect: share(FunctionId::SelectRect),
-            select_army: share(FunctionId::SelectArmy),
-            attack_screen: share(FunctionId::AttackScreen),
-            move_screen: share(FunctionId::MoveScreen),
-            attack_on_enemy: (tally.attacks > 0)
-                .then(|| tally.attacks_on_enemy as f32 / tally.attacks as f32),
-            select_army_gap: tally.select_army_gap,
-            function_spread: spread(0),
-            screen_spread: spread(1),
-            screen2_spread: spread(2),
-            greedy_no_op: greedy_share(FunctionId::NoOp),
-            greedy_select_rect: greedy_share(FunctionId::SelectRect),
-            greedy_select_army: greedy_share(FunctionId::SelectArmy),
-            greedy_attack_screen: greedy_share(FunctionId::AttackScreen),
-            greedy_move_screen: greedy_share(FunctionId::MoveScreen),
-        };
+        self.recent_scores.push_back(outcome_score(outcome));
+        let record = tally.record(
+            EpisodeContext {
+                env_step: self.env_steps,
+                episode: self.episodes,
+                scenario: self.options.scenarios[self.lanes[i].scenario].name.clone(),
+                units: self.lanes[i].units,
+                epsilon,
+            },
+            outcome,
+        );
         let pick = if self.options.scenarios.len() > 1 {
             self.rng.random_range(0..self.options.scenarios.len())
         } else {
@@ -505,8 +379,7 @@ impl Trainer {
             );
             self.memory.update_priorities(&sample.indices, &result.td);
             for lane in &mut self.lanes {
-                lane.tally.loss_sum += result.loss as f64;
-                lane.tally.loss_updates += 1;
+                lane.tally.count_update(result.loss);
             }
             self.updates += 1;
         }
@@ -516,7 +389,7 @@ impl Trainer {
         Ok(())
     }
 
-    pub fn write_metrics(&mut self, records: &[EpisodeRecord]) -> anyhow::Result<()> {
+    pub fn write_metrics(&mut self, records: &[MetricsRow]) -> anyhow::Result<()> {
         if let Some(writer) = &mut self.metrics {
             for r in records {
                 writer.serialize(r)?;
