@@ -314,7 +314,7 @@ fn dueling_heads_have_the_component_shapes() {
     let scenario = common::scenario("4m");
     let input = tiny_input(&scenario);
     let device = Device::flex();
-    let shared = TrainConfig::tiny().with_options(false).network;
+    let shared = TrainConfig::tiny().network;
     let network = QNetwork::new(&shared, input.channels, &device, 0);
     let states = observed_states(&input, 3);
     let q = network.forward(state_batch(states.iter(), &input, &device));
@@ -322,8 +322,7 @@ fn dueling_heads_have_the_component_shapes() {
     assert_eq!(q.components[0].dims(), [3, 5]);
     assert_eq!(q.components[1].dims(), [3, pixels]);
     assert_eq!(q.components[2].dims(), [3, pixels]);
-    let mut per_function = TrainConfig::tiny().network;
-    per_function.screen_heads = ScreenHeads::PerFunction;
+    let per_function = TrainConfig::tiny().with_options(true).network;
     let network = QNetwork::new(&per_function, input.channels, &device, 0);
     let q = network.forward(state_batch(states.iter(), &input, &device));
     assert_eq!(
@@ -594,7 +593,7 @@ fn the_learner_finds_that_attacking_the_paying_pixel_beats_selecting() {
     let _turn = serial();
     // Attack at the goal (2.0) beats select_army (1.0) once each function is scored by
     // its own components and the attack pixel has a head of its own.
-    let config = TrainConfig::tiny();
+    let config = TrainConfig::tiny().with_options(true);
     assert_eq!(config.learning.selection, Selection::Joint);
     assert_eq!(config.network.screen_heads, ScreenHeads::PerFunction);
     for action in contextual_bandit(&config) {
@@ -609,7 +608,7 @@ fn the_reference_rule_prefers_selecting_in_the_bandit_the_no_op_fixed_point() {
     // The function head alone values attack_screen at the data's pixels (mostly not the
     // goal: 0.25 * 2 + 0.75 * 0.2 = 0.65 < 1): the reference's greedy policy never
     // attacks where it pays. This is the failure the options above exist for.
-    for action in contextual_bandit(&TrainConfig::tiny().with_options(false)) {
+    for action in contextual_bandit(&TrainConfig::tiny()) {
         assert_eq!(action.function, 2, "select_army: {action:?}");
     }
 }

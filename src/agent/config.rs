@@ -307,10 +307,12 @@ impl TrainConfig {
     }
 
     /// The same design shrunk to train at 100+ env steps/s on a 2-core CPU (burn Flex):
-    /// a 12x12 screen, a quarter of the filters, one parallel block, batch 32, a
-    /// schedule for runs of 50k-300k steps, and the learner's options on.
+    /// a 12x12 screen, a quarter of the filters, one parallel block, batch 32, and a
+    /// schedule for runs of 50k-300k steps. The learner's options stay off: at the
+    /// default run's 60k steps, all of them together did no better than the reference
+    /// behaviour over 4m and 8m (docs/learning).
     pub fn cpu() -> Self {
-        let mut config = Self::reference().with_options(true);
+        let mut config = Self::reference();
         config.network = NetworkConfig {
             screen_size: 12,
             trunk: vec![
