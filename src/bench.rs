@@ -285,3 +285,109 @@ pub fn bench_train(
         bytes_per_transition: trainer.memory().bytes() / trainer.memory().len().max(1),
     })
 }
+
+/// Resident memory over a long run, sampled at even intervals.
+#[derive(Debug, Clone, Serialize)]
+pub struct SoakReport {
+    pub scenario: String,
+    /// `env` (simulation + environment, the RA player) or `train` (a preset's training).
+    pub mode: String,
+    /// (env steps so far, resident MiB).
+    pub samples: Vec<(u64, f64)>,
+    /// Env steps after which memory should be flat (for training: the replay memory full).
+    pub warm_up: u64,
+    /// Growth from the first sample at or after the warm-up to the last, in percent.
+    pub growth_after_warm_up_percent: f64,
+    pub seconds: f64,
+}
+
+/// This process's resident memory in MiB (Linux: /proc/self/statm).
+pub fn resident_mib() -> anyhow::Result<f64> {
+    let statm = std::fs::read_to_string("/proc/self/statm")?;
+    let pages: f64 = statm
+        .split_whitespace()
+        .nth(1)
+        .ok_or_else(|| anyhow::anyhow!("/proc/self/statm: no resident field"))?
+        .parse()?;
+    Ok(pages * 4096.0 / (1024.0 * 1024.0))
+}
+
+impl SoakReport {
+    fn new(
+        scenario: &Scenario,
+        mode: &str,
+        samples: Vec<(u64, f64)>,
+        warm_up: u64,
+        start: Instant,
+    ) -> Self {
+        let after = samples.iter().find(|(s, _)| *s >= warm_up).map(|s| s.1);
+        let last = samples.last().map(|s| s.1);
+        Self {
+            scenario: scenario.name.clone(),
+            mode: mode.into(),
+            growth_after_warm_up_percent: match (after, last) {
+                (Some(a), Some(l)) if a > 0.0 => 100.0 * (l - a) / a,
+                _ => 0.0,
+            },
+            samples,
+            warm_up,
+            seconds: start.elapsed().as_secs_f64(),
+        }
+    }
+}
+
+/// `steps` steps of one environment played by RA, memory sampled `samples` times; the
+/// first tenth is the warm-up.
+pub fn soak_env(scenario: &Scenario, steps: u64, samples: u64) -> anyhow::Result<SoakReport> {
+    let start = Instant::now();
+    let mut env = crate::env::Env::new(scenario.clone(), 0);
+    let mut player = crate::players::Scripted::Ra.player(0);
+    let mut step = env.reset();
+    let every = (steps / samples.max(1)).max(1);
+    let mut memory = Vec::new();
+    for done in 1..=steps {
+        let action = crate::players::Player::act(player.as_mut(), &step.observation);
+        step = env.step(&action)?;
+        if done % every == 0 {
+            memory.push((done, resident_mib()?));
+        }
+    }
+    Ok(SoakReport::new(scenario, "env", memory, steps / 10, start))
+}
+
+/// `steps` env steps of training at `config`, memory sampled `samples` times; the
+/// warm-up ends when the replay memory is full.
+pub fn soak_train(
+    scenario: &Scenario,
+    preset: &str,
+    config: crate::agent::TrainConfig,
+    device: burn::tensor::Device,
+    steps: u64,
+    samples: u64,
+    threads: usize,
+) -> anyhow::Result<SoakReport> {
+    let start = Instant::now();
+    let warm_up = config.replay.capacity as u64;
+    let mut trainer = crate::agent::Trainer::new(crate::agent::TrainOptions {
+        scenario_names: vec![scenario.name.clone()],
+        scenarios: vec![scenario.clone()],
+        steps,
+        seed: 0,
+        preset: preset.to_string(),
+        config,
+        init_from: None,
+        out: None,
+        threads,
+        device: device.autodiff(),
+    })?;
+    let every = (steps / samples.max(1)).max(1);
+    let mut memory = Vec::new();
+    while trainer.env_steps() < steps {
+        let before = trainer.env_steps();
+        trainer.step()?;
+        if trainer.env_steps() / every > before / every {
+            memory.push((trainer.env_steps(), resident_mib()?));
+        }
+    }
+    Ok(SoakReport::new(scenario, "train", memory, warm_up, start))
+}

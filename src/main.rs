@@ -241,6 +241,31 @@ enum BenchCommand {
     Train(BenchTrainArgs),
     /// Random and malformed actions on every scenario, invariants checked after each step.
     Fuzz(BenchFuzzArgs),
+    /// Resident memory over a long run (simulation + environment, or training).
+    Soak(BenchSoakArgs),
+}
+
+#[derive(Args)]
+struct BenchSoakArgs {
+    /// `env`: one environment played by RA; `train`: training at `--preset`.
+    #[arg(long, default_value = "env", value_parser = ["env", "train"])]
+    mode: String,
+    #[arg(long, default_value = "8m")]
+    scenario: String,
+    /// Env steps (1,000,000 for env, 200,000 for train is the reliability check).
+    #[arg(long, default_value_t = 1_000_000, value_parser = clap::value_parser!(u64).range(1..))]
+    steps: u64,
+    /// Memory samples over the run.
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..))]
+    samples: u64,
+    #[arg(long, default_value = "cpu")]
+    preset: String,
+    #[arg(long, value_enum, default_value = "cpu")]
+    device: DeviceChoice,
+    #[arg(long)]
+    threads: Option<usize>,
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -392,6 +417,43 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Watch(args) => watch(args, unit_types),
         Command::Replay(args) => replay(args, unit_types),
+        Command::Bench(BenchCommand::Soak(args)) => {
+            let scenario = load(&args.scenario)?;
+            let report = if args.mode == "env" {
+                skirmish::bench::soak_env(&scenario, args.steps, args.samples)?
+            } else {
+                let config = TrainConfig::resolve(&args.preset, None)?;
+                let scenario = config.network.observe(&scenario);
+                let (device, line) = device::select(args.device)?;
+                eprintln!("{line}");
+                skirmish::bench::soak_train(
+                    &scenario,
+                    &args.preset,
+                    config,
+                    device,
+                    args.steps,
+                    args.samples,
+                    threads(args.threads)?,
+                )?
+            };
+            if args.json {
+                println!("{}", serde_json::to_string(&report)?);
+            } else {
+                for (steps, mib) in &report.samples {
+                    println!("{steps:>10} env steps  {mib:>8.1} MiB resident");
+                }
+                println!(
+                    "{} {} on {}: {:.1}% growth after the warm-up ({} env steps), {:.0} s",
+                    report.mode,
+                    args.steps,
+                    report.scenario,
+                    report.growth_after_warm_up_percent,
+                    report.warm_up,
+                    report.seconds
+                );
+            }
+            Ok(())
+        }
         Command::Bench(BenchCommand::Fuzz(args)) => {
             let names: Vec<String> = if args.scenario == ["shipped"] {
                 SHIPPED_SCENARIOS
