@@ -253,18 +253,7 @@ pub fn bench_train(
     // Act greedily as late training does (the network runs for ~95% of the envs).
     config.exploration.epsilon_start = config.exploration.epsilon_end;
     let steps = 1 << 40;
-    let mut trainer = crate::agent::Trainer::new(crate::agent::TrainOptions {
-        scenario_names: vec![scenario.name.clone()],
-        scenarios: vec![scenario.clone()],
-        steps,
-        seed: 0,
-        preset: preset.to_string(),
-        config: config.clone(),
-        init_from: None,
-        out: None,
-        threads,
-        device: device.autodiff(),
-    })?;
+    let mut trainer = unrecorded_trainer(scenario, preset, config.clone(), device, steps, threads)?;
     while trainer.env_steps() < warm_up + config.envs as u64 {
         trainer.step()?;
     }
@@ -286,6 +275,29 @@ pub fn bench_train(
     })
 }
 
+/// A seed-0 trainer on one scenario that writes no run directory (for benchmarks).
+fn unrecorded_trainer(
+    scenario: &Scenario,
+    preset: &str,
+    config: crate::agent::TrainConfig,
+    device: burn::tensor::Device,
+    steps: u64,
+    threads: usize,
+) -> anyhow::Result<crate::agent::Trainer> {
+    crate::agent::Trainer::new(crate::agent::TrainOptions {
+        scenario_names: vec![scenario.name.clone()],
+        scenarios: vec![scenario.clone()],
+        steps,
+        seed: 0,
+        preset: preset.to_string(),
+        config,
+        init_from: None,
+        out: None,
+        threads,
+        device: device.autodiff(),
+    })
+}
+
 /// Resident memory over a long run, sampled at even intervals.
 #[derive(Debug, Clone, Serialize)]
 pub struct SoakReport {
@@ -296,8 +308,9 @@ pub struct SoakReport {
     pub samples: Vec<(u64, f64)>,
     /// Env steps after which memory should be flat (for training: the replay memory full).
     pub warm_up: u64,
-    /// Growth from the first sample at or after the warm-up to the last, in percent.
-    pub growth_after_warm_up_percent: f64,
+    /// Growth from the first sample at or after the warm-up to the last, in percent
+    /// (`None` when the run ended before its warm-up).
+    pub growth_after_warm_up_percent: Option<f64>,
     pub seconds: f64,
 }
 
@@ -326,8 +339,8 @@ impl SoakReport {
             scenario: scenario.name.clone(),
             mode: mode.into(),
             growth_after_warm_up_percent: match (after, last) {
-                (Some(a), Some(l)) if a > 0.0 => 100.0 * (l - a) / a,
-                _ => 0.0,
+                (Some(a), Some(l)) if a > 0.0 => Some(100.0 * (l - a) / a),
+                _ => None,
             },
             samples,
             warm_up,
@@ -368,18 +381,7 @@ pub fn soak_train(
 ) -> anyhow::Result<SoakReport> {
     let start = Instant::now();
     let warm_up = config.replay.capacity as u64;
-    let mut trainer = crate::agent::Trainer::new(crate::agent::TrainOptions {
-        scenario_names: vec![scenario.name.clone()],
-        scenarios: vec![scenario.clone()],
-        steps,
-        seed: 0,
-        preset: preset.to_string(),
-        config,
-        init_from: None,
-        out: None,
-        threads,
-        device: device.autodiff(),
-    })?;
+    let mut trainer = unrecorded_trainer(scenario, preset, config, device, steps, threads)?;
     let every = (steps / samples.max(1)).max(1);
     let mut memory = Vec::new();
     while trainer.env_steps() < steps {

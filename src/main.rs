@@ -442,14 +442,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 for (steps, mib) in &report.samples {
                     println!("{steps:>10} env steps  {mib:>8.1} MiB resident");
                 }
+                let growth = match report.growth_after_warm_up_percent {
+                    Some(percent) => format!("{percent:.1}% growth after the warm-up"),
+                    None => "no sample after the warm-up".into(),
+                };
                 println!(
-                    "{} {} on {}: {:.1}% growth after the warm-up ({} env steps), {:.0} s",
-                    report.mode,
-                    args.steps,
-                    report.scenario,
-                    report.growth_after_warm_up_percent,
-                    report.warm_up,
-                    report.seconds
+                    "{} {} on {}: {growth} ({} env steps), {:.0} s",
+                    report.mode, args.steps, report.scenario, report.warm_up, report.seconds
                 );
             }
             Ok(())
