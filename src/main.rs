@@ -4,7 +4,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 
-use skirmish::agent::{DeviceChoice, Model, TrainConfig, TrainOptions, Trainer, device};
+use skirmish::agent::{DeviceChoice, Model, Resumed, TrainConfig, TrainOptions, Trainer, device};
 use skirmish::players::Scripted;
 use skirmish::recording::{Recording, ScenarioSource};
 use skirmish::scenario::{
@@ -157,6 +157,10 @@ struct TrainArgs {
     /// Start from this run's weights, with a fresh replay memory and epsilon schedule.
     #[arg(long)]
     init_from: Option<PathBuf>,
+    /// Continue the interrupted run in this directory where its last checkpoint left it,
+    /// with its recorded configuration (a finished run says so and does nothing).
+    #[arg(long, conflicts_with_all = ["scenario", "steps", "seed", "preset", "config", "out", "init_from", "envs"])]
+    resume: Option<PathBuf>,
     /// Environments stepped together (default: the preset's).
     #[arg(long)]
     envs: Option<usize>,
@@ -243,6 +247,18 @@ enum BenchCommand {
     Fuzz(BenchFuzzArgs),
     /// Resident memory over a long run (simulation + environment, or training).
     Soak(BenchSoakArgs),
+    /// What a resumable checkpoint costs: its size by part, write and read time.
+    Checkpoint(BenchCheckpointArgs),
+}
+
+#[derive(Args)]
+struct BenchCheckpointArgs {
+    #[arg(long, default_value = "8m")]
+    scenario: String,
+    #[arg(long, default_value = "cpu")]
+    preset: String,
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -355,7 +371,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     });
     match command {
         Command::Simulate(args) => simulate(load(&args.scenario)?, args.episodes, args.seed),
-        Command::Train(args) => train(scenarios(&args.scenario)?, &args),
+        Command::Train(args) => match &args.resume {
+            Some(dir) => resume_training(dir, &args, scenarios),
+            None => train(scenarios(&args.scenario)?, &args),
+        },
         Command::Bench(BenchCommand::Train(args)) => {
             let scenario = load(&args.scenario)?;
             let config = TrainConfig::resolve(&args.preset, args.config.as_deref())?;
@@ -449,6 +468,34 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 println!(
                     "{} {} on {}: {growth} ({} env steps), {:.0} s",
                     report.mode, args.steps, report.scenario, report.warm_up, report.seconds
+                );
+            }
+            Ok(())
+        }
+        Command::Bench(BenchCommand::Checkpoint(args)) => {
+            let config = TrainConfig::preset(&args.preset)?;
+            let report = skirmish::bench::bench_checkpoint(
+                &load(&args.scenario)?,
+                &args.preset,
+                config,
+                burn::tensor::Device::flex(),
+            )?;
+            if args.json {
+                println!("{}", serde_json::to_string(&report)?);
+            } else {
+                let mb = |b: usize| b as f64 / 1e6;
+                println!(
+                    "{} on {}: resume folder {:.1} MB (replay memory {:.1} MB for {} transitions, \
+                     networks {:.2} MB, optimizer {:.2} MB), written in {:.2} s, memory read back in {:.2} s",
+                    report.preset,
+                    report.scenario,
+                    mb(report.memory_bytes + report.network_bytes + report.optimizer_bytes),
+                    mb(report.memory_bytes),
+                    report.transitions,
+                    mb(report.network_bytes),
+                    mb(report.optimizer_bytes),
+                    report.write_s,
+                    report.read_s
                 );
             }
             Ok(())
@@ -561,7 +608,9 @@ fn train(scenarios: Vec<Scenario>, args: &TrainArgs) -> anyhow::Result<()> {
         Some(out) => {
             anyhow::ensure!(
                 !out.join(skirmish::agent::run::CONFIG_FILE).exists(),
-                "{} already holds a run; choose another --out",
+                "{} already holds a run; choose another --out, or continue it with \
+                 `skirmish train --resume {}`",
+                out.display(),
                 out.display()
             );
             out.clone()
@@ -609,13 +658,27 @@ fn train(scenarios: Vec<Scenario>, args: &TrainArgs) -> anyhow::Result<()> {
         threads: threads(args.threads)?,
         device: device.autodiff(),
     })?;
-    let progress = indicatif::ProgressBar::new(args.steps).with_style(
+    let (trainer, rows) = trainer.run(&training_progress(args.steps))?;
+    report_training(&trainer, &rows, &out, &args.scenario, start);
+    Ok(())
+}
+
+fn training_progress(steps: u64) -> indicatif::ProgressBar {
+    indicatif::ProgressBar::new(steps).with_style(
         indicatif::ProgressStyle::with_template(
             "{bar:40} {pos}/{len} env steps  {per_sec}  eta {eta}  {msg}",
         )
         .expect("a valid template"),
-    );
-    let (trainer, rows) = trainer.run(&progress)?;
+    )
+}
+
+fn report_training(
+    trainer: &Trainer,
+    rows: &[skirmish::eval::EvalRow],
+    out: &std::path::Path,
+    scenarios: &[String],
+    start: std::time::Instant,
+) {
     eprintln!(
         "{} env steps, {} episodes, {} learner updates in {:.0} s; replay memory {} bytes/transition",
         trainer.env_steps(),
@@ -624,14 +687,54 @@ fn train(scenarios: Vec<Scenario>, args: &TrainArgs) -> anyhow::Result<()> {
         start.elapsed().as_secs_f64(),
         trainer.memory().bytes() / trainer.memory().len().max(1)
     );
-    print!("{}", skirmish::eval::markdown(&rows));
+    print!("{}", skirmish::eval::markdown(rows));
     println!(
         "run directory: {} (config.toml, metrics.csv, model.bpk, eval.json)
          evaluate again with: skirmish eval --model {} --scenario {}",
         out.display(),
         out.display(),
-        args.scenario.join(",")
+        scenarios.join(",")
     );
+}
+
+/// `train --resume DIR`: the run's recorded configuration, continued from its checkpoint.
+fn resume_training(
+    dir: &std::path::Path,
+    args: &TrainArgs,
+    scenarios: impl Fn(&[String]) -> anyhow::Result<Vec<Scenario>>,
+) -> anyhow::Result<()> {
+    let run = skirmish::agent::run::read_run_config(dir)?;
+    let (device, line) = device::select(args.device)?;
+    eprintln!("{line}");
+    let start = std::time::Instant::now();
+    let progress = training_progress(run.steps);
+    let options = TrainOptions {
+        scenarios: scenarios(&run.scenarios)?,
+        scenario_names: run.scenarios.clone(),
+        steps: run.steps,
+        seed: run.seed,
+        preset: run.preset.clone(),
+        config: run.train.clone(),
+        init_from: run.init_from.clone(),
+        out: Some(dir.to_path_buf()),
+        threads: threads(args.threads)?,
+        device: device.autodiff(),
+    };
+    match skirmish::agent::resume(options, &progress)? {
+        Resumed::AlreadyFinished(info) => eprintln!(
+            "{}: finished at {} env steps ({} episodes) and evaluated; nothing to do",
+            dir.display(),
+            info.env_steps,
+            info.episodes
+        ),
+        Resumed::Completed(Some(trainer), rows) => {
+            report_training(&trainer, &rows, dir, &run.scenarios, start)
+        }
+        Resumed::Completed(None, rows) => {
+            eprintln!("{}: finished before; its evaluation ran now", dir.display());
+            print!("{}", skirmish::eval::markdown(&rows));
+        }
+    }
     Ok(())
 }
 

@@ -401,6 +401,7 @@ fn target_copy_and_checkpoint_round_trip_keep_q_values() {
             env_steps: 1,
             episodes: 0,
             finished: true,
+            resume: None,
         },
     )
     .unwrap();

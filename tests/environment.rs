@@ -602,3 +602,70 @@ fn every_reward_formula_values_one_kill_at_one() {
         }
     }
 }
+
+/// A resumed training run restores each env's episode in flight in a new env: from the
+/// random stream's state at the episode's start and the actions taken since. That new
+/// env must play the episode exactly as the original, which had other episodes before it.
+#[test]
+fn an_episode_replays_exactly_in_a_new_env_from_its_start_rng() {
+    for (name, _) in skirmish::scenario::SHIPPED_SCENARIOS {
+        let mut s = scenario(name);
+        s.screen_size = 16;
+        let mut original = Env::new(s.clone(), 11);
+        let mut player = Scripted::R.player(5);
+        let mut observation = original.reset().observation;
+        let mut actions = Vec::new();
+        // Two whole episodes, then part of a third.
+        let mut finished = 0;
+        while finished < 2 || actions.len() < 7 {
+            let action = player.act(&observation);
+            let step = original.step(&action).unwrap();
+            actions.push(action);
+            observation = step.observation.clone();
+            if step.last() {
+                finished += 1;
+                actions.clear();
+                observation = original.reset().observation;
+            }
+        }
+        let mut restored = Env::new(s.clone(), 999);
+        let first = restored.reset_from(original.episode_rng().clone());
+        assert_eq!(first.step_type, StepType::First);
+        let features = &s.features;
+        // Both continue from the same point with the same actions: every step must agree.
+        let mut restored_obs = first.observation;
+        for action in &actions {
+            restored_obs = restored.step(action).unwrap().observation;
+        }
+        assert_eq!(
+            restored_obs.compact(features).codes,
+            observation.compact(features).codes,
+            "{name}: the restored episode differs"
+        );
+        // The rest of the episode and two more: the next episodes' layouts come from the
+        // same random stream, and nothing else may carry over either.
+        let mut ended = 0;
+        for k in 0.. {
+            let action = player.act(&observation);
+            let a = original.step(&action).unwrap();
+            let b = restored.step(&action).unwrap();
+            assert_eq!(a.reward, b.reward, "{name}: step {k} after the restore");
+            assert_eq!(a.outcome, b.outcome, "{name}: step {k} after the restore");
+            assert_eq!(
+                a.observation.compact(features).codes,
+                b.observation.compact(features).codes,
+                "{name}: step {k} after the restore"
+            );
+            observation = a.observation.clone();
+            if a.last() {
+                ended += 1;
+                if ended == 3 {
+                    break;
+                }
+                observation = original.reset().observation;
+                let b = restored.reset().observation;
+                assert_eq!(observation.compact(features).codes, b.compact(features).codes, "{name}: episode {ended} after the restore");
+            }
+        }
+    }
+}

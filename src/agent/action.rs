@@ -10,7 +10,7 @@ pub const FUNCTION: usize = 0;
 pub const SCREEN: usize = 1;
 pub const SCREEN2: usize = 2;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub struct ComponentAction {
     /// Index into `FunctionId::ALL`.
     pub function: u8,

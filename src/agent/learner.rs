@@ -4,8 +4,8 @@
 use burn::module::Module;
 use burn::nn::loss::HuberLossConfig;
 use burn::optim::decay::WeightDecayConfig;
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
-use burn::tensor::{Device, Int, Tensor};
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord};
+use burn::tensor::{Bytes, Device, Int, Tensor};
 
 use super::action::{COMPONENTS, FUNCTION, SCREEN, SCREEN2};
 use super::batch::{component_mask, index_column, rows, state_batch, vector};
@@ -124,9 +124,7 @@ impl Learner {
         device: Device,
         input: InputSpec,
     ) -> Self {
-        let optimizer = AdamConfig::new()
-            .with_weight_decay(Some(WeightDecayConfig::new(config.l2)))
-            .init();
+        let optimizer = Self::adam(&config);
         Self {
             target: online.valid(),
             online,
@@ -136,6 +134,33 @@ impl Learner {
             device,
             input,
         }
+    }
+
+    fn adam(config: &LearningConfig) -> ModuleOptimizer {
+        AdamConfig::new()
+            .with_weight_decay(Some(WeightDecayConfig::new(config.l2)))
+            .init()
+    }
+
+    /// The optimizer's state (Adam's moments and step counts) in burn's record form.
+    pub fn optimizer_bytes(&self) -> anyhow::Result<Vec<u8>> {
+        Ok(self
+            .optimizer
+            .to_record()
+            .into_bytes()
+            .map_err(|e| anyhow::anyhow!("cannot serialise the optimizer: {e:?}"))?
+            .to_vec())
+    }
+
+    /// Continues where a checkpoint stopped: its target network and optimizer state (the
+    /// online network is the one this learner was made with).
+    pub fn restore(&mut self, target: QNetwork, optimizer: Vec<u8>) -> anyhow::Result<()> {
+        let record = OptimizerRecord::from_bytes(Bytes::from_bytes_vec(optimizer))
+            .map_err(|e| anyhow::anyhow!("not an optimizer state: {e:?}"))?;
+        let fresh = Self::adam(&self.config);
+        self.optimizer = std::mem::replace(&mut self.optimizer, fresh).load_record(record);
+        self.target = target;
+        Ok(())
     }
 
     pub fn update_target(&mut self) {

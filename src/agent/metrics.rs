@@ -1,7 +1,7 @@
 //! What `metrics.csv` records of each training episode, diagnostics included: enough to
 //! see a model collapse to the idle player without running an evaluation.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::action::COMPONENTS;
 use super::policy::Decision;
@@ -49,7 +49,7 @@ pub struct MetricsRow {
 }
 
 /// What an environment has done in its current episode.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeTally {
     reward: f32,
     length: u32,

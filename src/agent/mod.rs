@@ -10,7 +10,8 @@
 //! - [`replay`]: replay memory with a sum tree.
 //! - [`policy`]: epsilon-greedy acting; the trained policy as a `Player`.
 //! - [`metrics`]: what `metrics.csv` records per episode, diagnostics included.
-//! - [`train`]: the training loop; [`run`]: run directories and checkpoints.
+//! - [`train`]: the training loop; [`run`]: run directories and checkpoints;
+//!   [`resume`]: what a checkpoint keeps to continue an interrupted run exactly.
 
 pub mod action;
 pub mod batch;
@@ -22,10 +23,11 @@ pub mod metrics;
 pub mod network;
 pub mod policy;
 pub mod replay;
+pub mod resume;
 pub mod run;
 pub mod train;
 
 pub use config::{LossFormula, PRESETS, TrainConfig};
 pub use device::DeviceChoice;
 pub use run::Model;
-pub use train::{TrainOptions, Trainer, evaluate_policy};
+pub use train::{Resumed, TrainOptions, Trainer, evaluate_policy, resume};

@@ -1,9 +1,11 @@
 //! Replay memory: a ring of compactly stored transitions, sampled uniformly or in
 //! proportion to priority through a sum tree.
 
+use std::collections::HashMap;
 use std::sync::Arc;
 
 use rand::{Rng, RngExt};
+use serde::{Deserialize, Serialize};
 
 use super::action::ComponentAction;
 use crate::env::SparseState;
@@ -52,6 +54,15 @@ impl SumTree {
         self.nodes[node] = value;
         while node > 1 {
             node /= 2;
+            self.nodes[node] = self.nodes[2 * node] + self.nodes[2 * node + 1];
+        }
+    }
+
+    /// Sets the first `leaves.len()` leaves at once, the sums bottom up: the same tree as
+    /// setting them one by one, since every inner node is the sum of its two children.
+    pub fn fill(&mut self, leaves: &[f64]) {
+        self.nodes[self.capacity..self.capacity + leaves.len()].copy_from_slice(leaves);
+        for node in (1..self.capacity).rev() {
             self.nodes[node] = self.nodes[2 * node] + self.nodes[2 * node + 1];
         }
     }
@@ -212,6 +223,119 @@ impl ReplayMemory {
             + self.priorities.as_ref().map_or(0, |(t, _)| {
                 t.nodes.len() * std::mem::size_of::<f64>() * self.len() / t.capacity
             })
+    }
+}
+
+/// A stored transition with its states as indices into the snapshot's state list.
+#[derive(Serialize, Deserialize)]
+struct StoredTransition {
+    state: u32,
+    action: ComponentAction,
+    reward: f32,
+    next_state: u32,
+    next_available: u8,
+    terminal: bool,
+}
+
+/// The memory as a resumable checkpoint keeps it: each shared state once, the ring's
+/// position and the sum tree's leaves (its inner sums follow from them exactly).
+#[derive(Serialize, Deserialize)]
+struct Snapshot<S> {
+    capacity: usize,
+    next: usize,
+    max_priority: f64,
+    states: Vec<S>,
+    transitions: Vec<StoredTransition>,
+    leaves: Option<Vec<f64>>,
+}
+
+impl ReplayMemory {
+    /// The whole memory, priorities included, in postcard's compact binary form.
+    pub fn to_bytes(&self) -> anyhow::Result<Vec<u8>> {
+        let mut index: HashMap<*const SparseState, u32> = HashMap::new();
+        let mut states: Vec<&SparseState> = Vec::new();
+        let mut transitions = Vec::with_capacity(self.len());
+        for t in &self.transitions {
+            let [state, next_state] = [&t.state, &t.next_state].map(|s| {
+                *index.entry(Arc::as_ptr(s)).or_insert_with(|| {
+                    states.push(s);
+                    states.len() as u32 - 1
+                })
+            });
+            transitions.push(StoredTransition {
+                state,
+                action: t.action,
+                reward: t.reward,
+                next_state,
+                next_available: t.next_available,
+                terminal: t.terminal,
+            });
+        }
+        let leaves = self
+            .priorities
+            .as_ref()
+            .map(|(tree, _)| (0..self.len()).map(|i| tree.get(i)).collect());
+        Ok(postcard::to_stdvec(&Snapshot {
+            capacity: self.capacity,
+            next: self.next,
+            max_priority: self.max_priority,
+            states,
+            transitions,
+            leaves,
+        })?)
+    }
+
+    /// A memory that [`to_bytes`](Self::to_bytes) wrote, refused unless it has this
+    /// configuration's capacity and kind of replay.
+    pub fn from_bytes(
+        bytes: &[u8],
+        capacity: usize,
+        prioritized: Option<PriorityConfig>,
+    ) -> anyhow::Result<Self> {
+        let snapshot: Snapshot<SparseState> = postcard::from_bytes(bytes)?;
+        anyhow::ensure!(
+            snapshot.capacity == capacity,
+            "it holds a replay memory of capacity {}, the configuration says {capacity}",
+            snapshot.capacity
+        );
+        anyhow::ensure!(
+            snapshot.leaves.is_some() == prioritized.is_some(),
+            "its replay memory is {}, the configuration's is not",
+            if prioritized.is_some() { "uniform" } else { "prioritized" }
+        );
+        let states: Vec<Arc<SparseState>> = snapshot.states.into_iter().map(Arc::new).collect();
+        let state = |i: u32| {
+            states
+                .get(i as usize)
+                .cloned()
+                .ok_or_else(|| anyhow::anyhow!("its replay memory names state {i} of {}", states.len()))
+        };
+        let mut memory = Self::new(capacity, prioritized);
+        anyhow::ensure!(
+            snapshot.transitions.len() <= capacity && snapshot.next < capacity,
+            "its replay memory holds more than its capacity"
+        );
+        for t in snapshot.transitions {
+            memory.transitions.push(Transition {
+                state: state(t.state)?,
+                action: t.action,
+                reward: t.reward,
+                next_state: state(t.next_state)?,
+                next_available: t.next_available,
+                terminal: t.terminal,
+            });
+        }
+        memory.next = snapshot.next;
+        memory.max_priority = snapshot.max_priority;
+        if let (Some((tree, _)), Some(leaves)) = (&mut memory.priorities, snapshot.leaves) {
+            anyhow::ensure!(
+                leaves.len() == memory.transitions.len()
+                    && leaves.iter().all(|p| p.is_finite() && *p >= 0.0),
+                "its replay priorities do not match its transitions"
+            );
+            tree.fill(&leaves);
+        }
+        Ok(memory)
     }
 }
 

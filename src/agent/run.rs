@@ -45,6 +45,23 @@ pub struct CheckpointInfo {
     pub env_steps: u64,
     pub episodes: u64,
     pub finished: bool,
+    /// The folder holding what `train --resume` continues from (none once finished, and
+    /// in runs written before resuming existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resume: Option<String>,
+}
+
+/// The run directory's checkpoint record; `None` before the first checkpoint.
+pub fn read_checkpoint(dir: &Path) -> anyhow::Result<Option<CheckpointInfo>> {
+    let path = dir.join(CHECKPOINT_FILE);
+    if !path.exists() {
+        return Ok(None);
+    }
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    Ok(Some(toml::from_str(&text).with_context(|| {
+        format!("{}: malformed checkpoint record", path.display())
+    })?))
 }
 
 /// Writes `bytes` to `path` so that readers see the old file or the new one, never a
@@ -52,7 +69,7 @@ pub struct CheckpointInfo {
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     let folder = path.parent().unwrap_or(Path::new("."));
     let name = path.file_name().context("a file name")?.to_string_lossy();
-    let temporary = folder.join(format!(".{name}.partial"));
+    let temporary = folder.join(format!(".{name}{}", super::resume::PARTIAL_SUFFIX));
     let mut file = std::fs::File::create(&temporary)
         .with_context(|| format!("cannot write {}", temporary.display()))?;
     file.write_all(bytes)?;
@@ -67,7 +84,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn network_bytes(network: &QNetwork) -> anyhow::Result<Vec<u8>> {
+pub fn network_bytes(network: &QNetwork) -> anyhow::Result<Vec<u8>> {
     Ok(network
         .clone()
         .into_record()

@@ -25,6 +25,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use anyhow::Context;
+use burn::module::Module;
 use burn::tensor::Device;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
@@ -35,9 +36,12 @@ use super::learner::Learner;
 use super::metrics::{EpisodeContext, EpisodeTally, MetricsRow, outcome_score};
 use super::network::QNetwork;
 use super::policy::{Decision, DqnPlayer, Exploration, InputSpec, Policy};
+use super::action::ComponentAction;
+use super::config::LearningConfig;
 use super::replay::{NStepBuffer, ReplayMemory, Transition};
+use super::resume::{self, LaneState, ResumeFiles, TrainerState};
 use super::run::{
-    self, CONFIG_FILE, CheckpointInfo, EVAL_FILE, METRICS_FILE, RunConfig, save_checkpoint,
+    self, CONFIG_FILE, CheckpointInfo, EVAL_FILE, METRICS_FILE, Model, RunConfig, save_checkpoint,
 };
 use crate::env::{Env, Observation, SparseState, TimeStep, VecEnv, env_seed};
 use crate::eval::{self, EvalRow};
@@ -86,6 +90,78 @@ struct Lane {
     state: Arc<SparseState>,
     tally: EpisodeTally,
     pending: NStepBuffer,
+    /// The episode's actions so far: with the episode's start, what a resumed run plays
+    /// again to stand where this one stood.
+    actions: Vec<ComponentAction>,
+}
+
+impl Lane {
+    fn start(scenario: usize, first: TimeStep, input: &InputSpec, learning: &LearningConfig) -> Self {
+        Self {
+            scenario,
+            units: first.observation.own_units,
+            state: Arc::new(SparseState::from_compact(
+                &first.observation.compact(&input.features),
+            )),
+            observation: first.observation,
+            tally: EpisodeTally::default(),
+            pending: NStepBuffer::new(learning.n_step, learning.discount),
+            actions: Vec::new(),
+        }
+    }
+
+    /// One step taken with `action`: the transitions it completes; then the lane stands
+    /// in the step's state (unless the episode ended: the caller starts the next one).
+    fn advance(
+        &mut self,
+        action: ComponentAction,
+        step: TimeStep,
+        next_state: Arc<SparseState>,
+    ) -> Vec<Transition> {
+        let complete = self.pending.push(
+            self.state.clone(),
+            action,
+            step.reward,
+            &next_state,
+            available_bits(&step.observation.available_actions),
+            step.last(),
+        );
+        self.actions.push(action);
+        self.observation = step.observation;
+        self.state = next_state;
+        complete
+    }
+
+    /// The lane as a resumable checkpoint keeps it.
+    fn saved(&self, env: &Env) -> LaneState {
+        LaneState {
+            scenario: self.scenario,
+            units: self.units,
+            episode_rng: env.episode_rng().clone(),
+            actions: self.actions.clone(),
+            tally: self.tally.clone(),
+            state_hash: resume::state_hash(&self.state),
+        }
+    }
+
+    /// Plays the saved episode again in `env` (a new env of its scenario) up to where it
+    /// stood, rebuilding the pending n-step returns (their transitions were stored before).
+    fn restore(saved: &LaneState, env: &mut Env, input: &InputSpec, learning: &LearningConfig) -> anyhow::Result<Self> {
+        let first = env.reset_from(saved.episode_rng.clone());
+        let mut lane = Self::start(saved.scenario, first, input, learning);
+        for action in &saved.actions {
+            let step = env.step(&action.to_action(input.size))?;
+            anyhow::ensure!(step.outcome.is_none(), "an episode in flight ended early when played again");
+            let state = Arc::new(SparseState::from_compact(&step.observation.compact(&input.features)));
+            lane.advance(*action, step, state);
+        }
+        anyhow::ensure!(
+            lane.units == saved.units && resume::state_hash(&lane.state) == saved.state_hash,
+            "an episode in flight did not arrive where it stood when played again"
+        );
+        lane.tally = saved.tally.clone();
+        Ok(lane)
+    }
 }
 
 pub struct Trainer {
@@ -115,47 +191,22 @@ fn crossed(before: u64, now: u64, every: u64) -> u64 {
 
 impl Trainer {
     pub fn new(options: TrainOptions) -> anyhow::Result<Self> {
-        anyhow::ensure!(!options.scenarios.is_empty(), "no scenario to train on");
+        let input = Self::input(&options)?;
         let config = &options.config;
-        config
-            .validate()
-            .map_err(|(field, message)| anyhow::anyhow!("configuration: {field}: {message}"))?;
-        let size = config.network.screen_size as usize;
-        let features = options.scenarios[0].features.clone();
-        let channels = crate::env::channels(&features);
-        for s in &options.scenarios {
-            anyhow::ensure!(
-                s.features == features,
-                "{} and {} have different feature layers; one network cannot take both",
-                options.scenarios[0].name,
-                s.name
-            );
-        }
-        let input = InputSpec {
-            features,
-            channels,
-            size,
-        };
-        let mut network = QNetwork::new(&config.network, channels, &options.device, options.seed);
+        let mut network = QNetwork::new(&config.network, input.channels, &options.device, options.seed);
         if let Some(from) = &options.init_from {
             let donor = run::read_run_config(from)?;
             anyhow::ensure!(
-                donor.train.network == config.network && donor.channels == channels,
+                donor.train.network == config.network && donor.channels == input.channels,
                 "{}: its network ({} channels) differs from this run's ({} channels); \
                  --init-from needs the same preset and feature layers",
                 from.display(),
                 donor.channels,
-                channels
+                input.channels
             );
             network = run::load_network(&from.join(run::MODEL_FILE), network)?;
         }
-        let learner = Learner::new(
-            network,
-            config.learning.clone(),
-            config.network.screen_heads,
-            options.device.clone(),
-            input.clone(),
-        );
+        let learner = Self::learner(&options, network, &input);
         let mut rng = Pcg64Mcg::seed_from_u64(options.seed);
         let mut envs_made = 0;
         let mut envs = Vec::with_capacity(config.envs);
@@ -170,16 +221,7 @@ impl Trainer {
             .reset()
             .into_iter()
             .zip(lane_scenarios)
-            .map(|(first, scenario)| Lane {
-                scenario,
-                units: first.observation.own_units,
-                state: Arc::new(SparseState::from_compact(
-                    &first.observation.compact(&input.features),
-                )),
-                observation: first.observation,
-                tally: EpisodeTally::default(),
-                pending: NStepBuffer::new(config.learning.n_step, config.learning.discount),
-            })
+            .map(|(first, scenario)| Lane::start(scenario, first, &input, &config.learning))
             .collect();
         let memory = ReplayMemory::new(config.replay.capacity, config.replay.priorities());
         let metrics = match &options.out {
@@ -201,6 +243,122 @@ impl Trainer {
             recent_scores: Default::default(),
             options,
         })
+    }
+
+    /// Continues the interrupted run in `options.out` from its last checkpoint, exactly as
+    /// it would have gone on. `options` must give the run's recorded configuration.
+    pub fn restore(options: TrainOptions) -> anyhow::Result<Self> {
+        let dir = options.out.clone().context("resuming needs the run directory")?;
+        let recorded = run::read_run_config(&dir)?;
+        let differ = resume::differences(&recorded, &options.run_config());
+        anyhow::ensure!(
+            differ.is_empty(),
+            "{} holds a run of another configuration: {}",
+            dir.display(),
+            differ.join("; ")
+        );
+        let info = run::read_checkpoint(&dir)?
+            .with_context(|| format!("{} has no checkpoint yet", dir.display()))?;
+        anyhow::ensure!(!info.finished, "{}: the run is finished", dir.display());
+        let name = info.resume.with_context(|| {
+            format!(
+                "{}: its checkpoint (env step {}) keeps no resume state (written before \
+                 resuming existed)",
+                dir.display(),
+                info.env_steps
+            )
+        })?;
+        let (folder, state) = resume::read_state(&dir, &name)?;
+        let hashes: Vec<String> = options.scenarios.iter().map(crate::recording::scenario_hash).collect();
+        anyhow::ensure!(
+            hashes == state.scenario_hashes,
+            "{}: a training scenario ({}) changed since the run started",
+            dir.display(),
+            options.scenario_names.join(", ")
+        );
+        anyhow::ensure!(
+            state.lanes.len() == options.config.envs
+                && state.lanes.iter().all(|l| l.scenario < options.scenarios.len()),
+            "{}: its trainer state does not fit the configuration", dir.display()
+        );
+        let input = Self::input(&options)?;
+        let config = &options.config;
+        let fresh = QNetwork::new(&config.network, input.channels, &options.device, options.seed);
+        let online = run::load_network(&folder.join(resume::ONLINE_FILE), fresh)?;
+        let target = run::load_network(&folder.join(resume::TARGET_FILE), online.valid())?;
+        let mut learner = Self::learner(&options, online, &input);
+        let optimizer_path = folder.join(resume::OPTIMIZER_FILE);
+        let optimizer = std::fs::read(&optimizer_path)
+            .with_context(|| format!("cannot read {}", optimizer_path.display()))?;
+        learner
+            .restore(target, optimizer)
+            .with_context(|| optimizer_path.display().to_string())?;
+        let memory_path = folder.join(resume::MEMORY_FILE);
+        let bytes = std::fs::read(&memory_path)
+            .with_context(|| format!("cannot read {}", memory_path.display()))?;
+        let memory = ReplayMemory::from_bytes(&bytes, config.replay.capacity, config.replay.priorities())
+            .with_context(|| memory_path.display().to_string())?;
+        let mut envs = Vec::with_capacity(state.lanes.len());
+        let mut lanes = Vec::with_capacity(state.lanes.len());
+        for saved in &state.lanes {
+            // The seed is never drawn from: the episode restarts from its saved stream.
+            let mut env = Env::new(config.network.observe(&options.scenarios[saved.scenario]), 0);
+            lanes.push(
+                Lane::restore(saved, &mut env, &input, &config.learning)
+                    .with_context(|| dir.display().to_string())?,
+            );
+            envs.push(env);
+        }
+        let metrics = resume::reopen_metrics(&dir.join(METRICS_FILE), state.episodes)?;
+        resume::prune(&dir, Some(&name))?;
+        Ok(Self {
+            input,
+            envs: VecEnv::from_envs(envs, options.threads),
+            lanes,
+            memory,
+            learner,
+            rng: state.rng,
+            env_steps: state.env_steps,
+            episodes: state.episodes,
+            updates: state.updates,
+            envs_made: state.envs_made,
+            metrics: Some(metrics),
+            recent_scores: state.recent_scores.into(),
+            options,
+        })
+    }
+
+    /// The network's input, or why these options cannot train.
+    fn input(options: &TrainOptions) -> anyhow::Result<InputSpec> {
+        anyhow::ensure!(!options.scenarios.is_empty(), "no scenario to train on");
+        let config = &options.config;
+        config
+            .validate()
+            .map_err(|(field, message)| anyhow::anyhow!("configuration: {field}: {message}"))?;
+        let features = options.scenarios[0].features.clone();
+        for s in &options.scenarios {
+            anyhow::ensure!(
+                s.features == features,
+                "{} and {} have different feature layers; one network cannot take both",
+                options.scenarios[0].name,
+                s.name
+            );
+        }
+        Ok(InputSpec {
+            channels: crate::env::channels(&features),
+            features,
+            size: config.network.screen_size as usize,
+        })
+    }
+
+    fn learner(options: &TrainOptions, online: QNetwork, input: &InputSpec) -> Learner {
+        Learner::new(
+            online,
+            options.config.learning.clone(),
+            options.config.network.screen_heads,
+            options.device.clone(),
+            input.clone(),
+        )
     }
 
     fn make_env(options: &TrainOptions, scenario: usize, made: &mut u64) -> Env {
@@ -291,25 +449,15 @@ impl Trainer {
             let (step, next_state) = result.context("the policy chose an invalid action")?;
             let decision = &decisions[i];
             let lane = &mut self.lanes[i];
-            for transition in lane.pending.push(
-                lane.state.clone(),
-                decision.action,
-                step.reward,
-                &next_state,
-                available_bits(&step.observation.available_actions),
-                step.last(),
-            ) {
-                self.memory.push(transition);
-            }
             lane.tally
                 .count(decision, step.reward, &lane.observation, size);
+            let outcome = step.outcome;
+            for transition in lane.advance(decision.action, step, next_state) {
+                self.memory.push(transition);
+            }
             self.env_steps += 1;
-            let lane = &mut self.lanes[i];
-            if let Some(outcome) = step.outcome {
+            if let Some(outcome) = outcome {
                 finished.push(self.finish_episode(i, outcome, epsilon));
-            } else {
-                lane.observation = step.observation;
-                lane.state = next_state;
             }
         }
         self.learn_due()?;
@@ -341,14 +489,9 @@ impl Trainer {
         };
         if pick != self.lanes[i].scenario {
             self.envs.envs_mut()[i] = Self::make_env(&self.options, pick, &mut self.envs_made);
-            self.lanes[i].scenario = pick;
         }
-        let first: TimeStep = self.envs.envs_mut()[i].reset();
-        self.lanes[i].state = Arc::new(SparseState::from_compact(
-            &first.observation.compact(&self.input.features),
-        ));
-        self.lanes[i].units = first.observation.own_units;
-        self.lanes[i].observation = first.observation;
+        let first = self.envs.envs_mut()[i].reset();
+        self.lanes[i] = Lane::start(pick, first, &self.input, &self.options.config.learning);
         record
     }
 
@@ -399,29 +542,68 @@ impl Trainer {
         Ok(())
     }
 
-    /// Saves the online network, unless its outputs are no longer finite (then the last
-    /// good checkpoint stays and training stops).
+    /// Saves the networks and, until the run is finished, what resuming needs; unless the
+    /// network's outputs are no longer finite (then the last good checkpoint stays and
+    /// training stops).
     pub fn checkpoint(&self, finished: bool) -> anyhow::Result<()> {
-        if let Some(dir) = &self.options.out {
-            let probe: Vec<&SparseState> = self.lanes.iter().map(|l| &*l.state).collect();
-            let q = self.policy().q_values(&probe);
-            anyhow::ensure!(
-                q.iter().flatten().flatten().all(|v| v.is_finite()),
-                "the network's Q values are no longer finite at env step {}; {STOPPED}",
-                self.env_steps
-            );
-            save_checkpoint(
-                dir,
-                &self.learner.online,
-                &self.learner.target,
-                &CheckpointInfo {
-                    env_steps: self.env_steps,
-                    episodes: self.episodes,
-                    finished,
-                },
-            )?;
-        }
-        Ok(())
+        let Some(dir) = &self.options.out else {
+            return Ok(());
+        };
+        let probe: Vec<&SparseState> = self.lanes.iter().map(|l| &*l.state).collect();
+        let q = self.policy().q_values(&probe);
+        anyhow::ensure!(
+            q.iter().flatten().flatten().all(|v| v.is_finite()),
+            "the network's Q values are no longer finite at env step {}; {STOPPED}",
+            self.env_steps
+        );
+        let resume = match finished {
+            true => None,
+            false => Some(resume::write(dir, &self.resume_files()?)?),
+        };
+        save_checkpoint(
+            dir,
+            &self.learner.online,
+            &self.learner.target,
+            &CheckpointInfo {
+                env_steps: self.env_steps,
+                episodes: self.episodes,
+                finished,
+                resume: resume.clone(),
+            },
+        )?;
+        resume::prune(dir, resume.as_deref())
+    }
+
+    fn resume_files(&self) -> anyhow::Result<ResumeFiles> {
+        let lanes = self
+            .lanes
+            .iter()
+            .zip(self.envs.envs())
+            .map(|(lane, env)| lane.saved(env))
+            .collect();
+        Ok(ResumeFiles {
+            state: TrainerState {
+                format: resume::FORMAT,
+                version: resume::VERSION.into(),
+                scenario_hashes: self
+                    .options
+                    .scenarios
+                    .iter()
+                    .map(crate::recording::scenario_hash)
+                    .collect(),
+                env_steps: self.env_steps,
+                episodes: self.episodes,
+                updates: self.updates,
+                envs_made: self.envs_made,
+                rng: self.rng.clone(),
+                recent_scores: self.recent_scores.iter().copied().collect(),
+                lanes,
+            },
+            online: run::network_bytes(&self.learner.online)?,
+            target: run::network_bytes(&self.learner.target)?,
+            optimizer: self.learner.optimizer_bytes()?,
+            memory: self.memory.to_bytes()?,
+        })
     }
 
     /// Trains for the configured steps, checkpointing on the way, then evaluates greedily.
@@ -454,28 +636,74 @@ impl Trainer {
 
     /// Greedy evaluation on every training scenario; written to the run directory.
     pub fn evaluate(&self) -> anyhow::Result<Vec<EvalRow>> {
-        let episodes = self.options.config.eval_episodes;
-        let mut rows = Vec::new();
-        let policy = self.policy();
-        for scenario in &self.options.scenarios {
-            let scenario = self.options.config.network.observe(scenario);
-            rows.push(evaluate_policy(
-                &policy,
-                &scenario,
-                "trained",
-                episodes,
-                self.options.seed.wrapping_add(1),
-                0.0,
-                self.options.threads,
-            )?);
+        evaluate_run(&self.policy(), &self.options)
+    }
+}
+
+/// The greedy evaluation that ends a run: on every training scenario, written to the run
+/// directory (if any) as `eval.json`.
+fn evaluate_run(policy: &Policy, options: &TrainOptions) -> anyhow::Result<Vec<EvalRow>> {
+    let mut rows = Vec::new();
+    for scenario in &options.scenarios {
+        let scenario = options.config.network.observe(scenario);
+        rows.push(evaluate_policy(
+            policy,
+            &scenario,
+            "trained",
+            options.config.eval_episodes,
+            options.seed.wrapping_add(1),
+            0.0,
+            options.threads,
+        )?);
+    }
+    if let Some(dir) = &options.out {
+        run::write_atomic(
+            &dir.join(EVAL_FILE),
+            serde_json::to_string_pretty(&rows)?.as_bytes(),
+        )?;
+    }
+    Ok(rows)
+}
+
+/// What resuming a run directory found and did.
+pub enum Resumed {
+    /// The run had finished and been evaluated before: nothing was done.
+    AlreadyFinished(CheckpointInfo),
+    /// The run went on to its end (its trainer), or only its final evaluation was missing
+    /// and ran (no trainer); then the evaluation's rows.
+    Completed(Option<Trainer>, Vec<EvalRow>),
+}
+
+/// Brings the run in `options.out` to its end: from its last checkpoint; from the start
+/// if it stopped before its first (nothing was saved to continue from); or, finished but
+/// not evaluated, its evaluation only. `options` must give the run's recorded
+/// configuration: another one is refused, naming what differs.
+pub fn resume(options: TrainOptions, progress: &indicatif::ProgressBar) -> anyhow::Result<Resumed> {
+    let dir = options.out.clone().context("resuming needs the run directory")?;
+    let differ = resume::differences(&run::read_run_config(&dir)?, &options.run_config());
+    anyhow::ensure!(
+        differ.is_empty(),
+        "{} holds a run of another configuration: {}",
+        dir.display(),
+        differ.join("; ")
+    );
+    match run::read_checkpoint(&dir)? {
+        Some(info) if info.finished && dir.join(EVAL_FILE).exists() => {
+            Ok(Resumed::AlreadyFinished(info))
         }
-        if let Some(dir) = &self.options.out {
-            run::write_atomic(
-                &dir.join(EVAL_FILE),
-                serde_json::to_string_pretty(&rows)?.as_bytes(),
-            )?;
+        Some(info) if info.finished => {
+            let model = Model::load(&dir, &options.device.clone().inner())?;
+            let policy = model.policy(&options.scenarios[0]);
+            Ok(Resumed::Completed(None, evaluate_run(&policy, &options)?))
         }
-        Ok(rows)
+        Some(_) => {
+            let (trainer, rows) = Trainer::restore(options)?.run(progress)?;
+            Ok(Resumed::Completed(Some(trainer), rows))
+        }
+        None => {
+            let (trainer, rows) = Trainer::new(options)?.run(progress)?;
+            Ok(Resumed::Completed(Some(trainer), rows))
+        }
     }
 }
 

@@ -2,6 +2,8 @@
 
 use std::sync::Arc;
 
+use rand_pcg::Pcg64Mcg;
+
 use super::action::{Action, ActionError, FunctionId, Point};
 use super::features::CompactState;
 use super::reward::RewardScale;
@@ -176,6 +178,24 @@ impl Env {
         if !self.fresh {
             self.sim.reset();
         }
+        self.start_episode()
+    }
+
+    /// The random stream's state when the current episode started (see
+    /// [`reset_from`](Self::reset_from)).
+    pub fn episode_rng(&self) -> &Pcg64Mcg {
+        self.sim.episode_rng()
+    }
+
+    /// Starts an episode that plays, given the same actions, as the one whose
+    /// [`episode_rng`](Self::episode_rng) this was, in this env or another of the same
+    /// scenario: how a resumed training run restores the episodes it was playing.
+    pub fn reset_from(&mut self, rng: Pcg64Mcg) -> TimeStep {
+        self.sim.reset_from(rng);
+        self.start_episode()
+    }
+
+    fn start_episode(&mut self) -> TimeStep {
         self.fresh = true;
         self.episode_over = false;
         self.observe();

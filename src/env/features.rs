@@ -134,7 +134,7 @@ impl ChannelLayout {
 
 /// The compact state with only the occupied pixels kept: replay memory's form. A battle
 /// covers a few percent of the screen, so this is ~100x smaller than `CompactState`.
-#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub struct SparseState {
     pub size: usize,
     /// Occupied cells (`y * S + x`), ascending.

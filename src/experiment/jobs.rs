@@ -98,7 +98,7 @@ impl Plan {
                     .run_config();
                 match existing_run(&job.dir)? {
                     Some(found) if found == expected => finished_checkpoint(&job.dir).is_some(),
-                    Some(_) => anyhow::bail!(different_run(&job.dir)),
+                    Some(found) => anyhow::bail!(different_run(&job.dir, &found, &expected)),
                     None => false,
                 }
             }
@@ -227,21 +227,20 @@ impl Plan {
             context.device.clone().autodiff(),
             context.threads,
         )?;
-        match existing_run(&job.dir)? {
-            Some(found) if found == options.run_config() => {
-                if finished_checkpoint(&job.dir).is_some() {
-                    return Ok(());
-                }
-                // Interrupted: replay memory is not saved, so the run starts over.
-                eprintln!("{}: unfinished, training it again", job.dir.display());
-                std::fs::remove_dir_all(&job.dir)
-                    .with_context(|| format!("cannot clear {}", job.dir.display()))?;
-            }
-            Some(_) => anyhow::bail!(different_run(&job.dir)),
-            None => {}
-        }
         let progress = indicatif::ProgressBar::new(job.steps);
-        Trainer::new(options)?.run(&progress)?;
+        let expected = options.run_config();
+        match existing_run(&job.dir)? {
+            // Interrupted (or killed before its evaluation): it goes on where it stopped.
+            Some(found) if found == expected => {
+                if let crate::agent::Resumed::Completed(..) = crate::agent::resume(options, &progress)? {
+                    eprintln!("{}: resumed and finished", job.dir.display());
+                }
+            }
+            Some(found) => anyhow::bail!(different_run(&job.dir, &found, &expected)),
+            None => {
+                Trainer::new(options)?.run(&progress)?;
+            }
+        }
         Ok(())
     }
 
@@ -384,10 +383,11 @@ fn existing_run(dir: &Path) -> anyhow::Result<Option<RunConfig>> {
     run::read_run_config(dir).map(Some)
 }
 
-fn different_run(dir: &Path) -> String {
+fn different_run(dir: &Path, found: &RunConfig, expected: &RunConfig) -> String {
     format!(
         "{} holds a run with another configuration (the experiment file or its overrides \
-         changed); move it away or use another --out, nothing was overwritten",
-        dir.display()
+         changed: {}); move it away or use another --out, nothing was overwritten",
+        dir.display(),
+        crate::agent::resume::differences(found, expected).join("; ")
     )
 }

@@ -225,7 +225,9 @@ pub fn emit_jobs(plan: &Plan, command: &JobCommand, dir: &Path) -> anyhow::Resul
 # Submits experiment {name} to SLURM: one job array per wave, each wave after the
 # previous one succeeded. Each array task runs one line of its wave file.
 # Put `skirmish` on PATH for the jobs; set sbatch options (partition, --gres=gpu:1,
-# --time, ...) in SBATCH_OPTIONS or below. Afterwards:
+# --time, ...) in SBATCH_OPTIONS or below. After a pre-emption or a time limit, submit
+# this script again: finished jobs are skipped and interrupted trainings resume from
+# their last checkpoint. Afterwards:
 #   skirmish experiment {file} --out {out} --collect
 set -euo pipefail
 cd {dir}

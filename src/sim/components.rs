@@ -115,3 +115,25 @@ pub struct Regeneration {
 /// Game loop of the episode at which the unit last took damage.
 #[derive(Component, Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct LastDamaged(pub Option<u32>);
+
+/// Where each entity sits in a list of units kept in query order, which is spawn order.
+/// The systems iterate such lists in that order and break ties by it, never by entity id:
+/// ids are recycled from the episodes before, and an episode must play the same in a new
+/// simulation as in one that played others (a resumed training run relies on it).
+#[derive(Debug, Default)]
+pub struct EntityIndex(Vec<(Entity, u32)>);
+
+impl EntityIndex {
+    pub fn rebuild(&mut self, entities: impl Iterator<Item = Entity>) {
+        self.0.clear();
+        self.0.extend(entities.zip(0..));
+        self.0.sort_unstable_by_key(|(entity, _)| *entity);
+    }
+
+    pub fn get(&self, entity: Entity) -> Option<usize> {
+        self.0
+            .binary_search_by_key(&entity, |(e, _)| *e)
+            .ok()
+            .map(|i| self.0[i].1 as usize)
+    }
+}

@@ -58,6 +58,8 @@ pub enum GameLoopSet {
 /// The phases of an episode start, in order.
 #[derive(SystemSet, Debug, Clone, PartialEq, Eq, Hash)]
 pub enum EpisodeStartSet {
+    /// A new physics world (so that an episode does not depend on the ones before).
+    Physics,
     Spawn,
     /// Opening orders (the built-in opponent's attack-move).
     Opening,
@@ -126,7 +128,12 @@ impl Plugin for GameLoopPlugin {
         );
         app.configure_sets(
             EpisodeStart,
-            (EpisodeStartSet::Spawn, EpisodeStartSet::Opening).chain(),
+            (
+                EpisodeStartSet::Physics,
+                EpisodeStartSet::Spawn,
+                EpisodeStartSet::Opening,
+            )
+                .chain(),
         );
     }
 }

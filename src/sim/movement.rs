@@ -41,6 +41,8 @@ const IN_THE_WAY: f32 = 0.8;
 #[derive(Clone, Copy)]
 struct Body {
     entity: Entity,
+    /// Its place in spawn order (see [`EntityIndex`]).
+    rank: u32,
     position: Vec2,
     radius: f32,
     /// Where it heads this loop and the unit it chases, if any; `None`: it holds its
@@ -70,22 +72,28 @@ type SteerQuery<'a> = (
 fn steer(
     mut units: Query<SteerQuery>,
     mut bodies: Local<Vec<Body>>,
+    mut entities: Local<EntityIndex>,
     mut scratch: Local<Vec<(Vec2, f32)>>,
 ) {
     bodies.clear();
-    bodies.extend(units.iter().map(|(entity, transform, radius, ..)| Body {
-        entity,
-        position: transform.translation.truncate(),
-        radius: radius.0,
-        goal: None,
-    }));
-    bodies.sort_unstable_by_key(|b| b.entity);
-    let index = |bodies: &[Body], e: Entity| bodies.binary_search_by_key(&e, |b| b.entity).ok();
+    bodies.extend(
+        units
+            .iter()
+            .zip(0..)
+            .map(|((entity, transform, radius, ..), rank)| Body {
+                entity,
+                rank,
+                position: transform.translation.truncate(),
+                radius: radius.0,
+                goal: None,
+            }),
+    );
+    entities.rebuild(bodies.iter().map(|b| b.entity));
 
     // First where everyone goes (and so who stands still), then how they get there.
     for (entity, _, _, _, weapon, order, target, home, ..) in &units {
-        let me = index(&bodies, entity).expect("every unit has a body");
-        let aimed = target.0.and_then(|t| index(&bodies, t)).map(|t| bodies[t]);
+        let me = entities.get(entity).expect("every unit has a body");
+        let aimed = target.0.and_then(|t| entities.get(t)).map(|t| bodies[t]);
         bodies[me].goal = match (aimed, order) {
             // In range: stand and fire (SC2 units stop to attack).
             (Some(t), _)
@@ -105,14 +113,14 @@ fn steer(
     }
 
     for (entity, _, _, speed, weapon, _, _, _, mut velocity, mut dominance) in &mut units {
-        let me = bodies[index(&bodies, entity).expect("every unit has a body")];
+        let me = bodies[entities.get(entity).expect("every unit has a body")];
         dominance.set_if_neq(Dominance {
             groups: if me.standing() { HOLDING } else { MOVING },
         });
         let linear = match me.goal {
             None => Vec2::ZERO,
             Some((mut goal, aimed)) => {
-                let aimed = aimed.and_then(|t| index(&bodies, t)).map(|t| bodies[t]);
+                let aimed = aimed.and_then(|t| entities.get(t)).map(|t| bodies[t]);
                 if let Some(t) = aimed.filter(|_| weapon.range < MELEE_RANGE) {
                     goal = free_spot(&bodies, &me, &t, weapon.range, &mut scratch).unwrap_or(goal);
                 }
@@ -203,7 +211,7 @@ fn around(me: &Body, blocker: &Body, heading: Vec2) -> Vec2 {
     let clockwise = if side.abs() > 1e-3 {
         side > 0.0
     } else {
-        me.entity.index_u32() % 2 == 0
+        me.rank % 2 == 0
     };
     if clockwise {
         Vec2::new(normal.y, -normal.x)

@@ -25,7 +25,7 @@ fn attack_move_across(
     scenario: Res<ActiveScenario>,
     mut units: Query<(Entity, &Side, &Transform, &Radius, &mut Order)>,
 ) {
-    let mut army: Vec<(Entity, Vec2, f32)> = units
+    let army: Vec<(Entity, Vec2, f32)> = units
         .iter()
         .filter(|(_, side, ..)| **side == Side::Enemy)
         .map(|(entity, _, transform, radius, _)| {
@@ -35,7 +35,8 @@ fn attack_move_across(
     if army.is_empty() {
         return;
     }
-    army.sort_unstable_by_key(|(entity, ..)| *entity);
+    // In query order, which is spawn order: entity ids are recycled from the episodes
+    // before, and an episode must not depend on them.
     let scenario = &scenario.0;
     let centre = army.iter().map(|(_, p, _)| *p).sum::<Vec2>() / army.len() as f32;
     let across = Vec2::new(scenario.map_width, scenario.map_height) - centre;

@@ -120,6 +120,7 @@ fn resolve_orders(
     scenario: Res<ActiveScenario>,
     episode: Res<EpisodeState>,
     mut seen: Local<Vec<Seen>>,
+    mut entities: Local<EntityIndex>,
     mut calls: Local<Vec<HelpCall>>,
 ) {
     let mechanics = scenario.0.mechanics;
@@ -153,12 +154,8 @@ fn resolve_orders(
             }
         },
     ));
-    seen.sort_unstable_by_key(|s| s.entity);
-    let find = |e: Entity| {
-        seen.binary_search_by_key(&e, |s| s.entity)
-            .ok()
-            .map(|i| seen[i])
-    };
+    entities.rebuild(seen.iter().map(|s| s.entity));
+    let find = |e: Entity| entities.get(e).map(|i| seen[i]);
     let enemy_of = |side: Side, e: Entity| find(e).filter(|a| a.side != side);
 
     // Each victim of an enemy's hit calls for help, at most once per its interval (a
@@ -208,7 +205,7 @@ fn resolve_orders(
             weapon.range
         };
         // Best enemy within scan range: those that can fight back first, then the nearest
-        // (ties: entity order).
+        // (ties: spawn order).
         let scan = || {
             seen.iter()
                 .filter(|s| s.side != me.side)

@@ -6,7 +6,9 @@ use bevy::prelude::*;
 use bevy_rapier2d::plugin::PhysicsSet;
 use bevy_rapier2d::plugin::systems as rapier_systems;
 use bevy_rapier2d::prelude::*;
-use bevy_rapier2d::rapier::geometry::{BroadPhaseBvh, BvhOptimizationStrategy};
+use bevy_rapier2d::rapier::dynamics::{CCDSolver, IslandManager};
+use bevy_rapier2d::rapier::geometry::{BroadPhaseBvh, BvhOptimizationStrategy, NarrowPhase};
+use bevy_rapier2d::rapier::pipeline::PhysicsPipeline;
 
 use super::episode::ActiveScenario;
 use super::{EpisodeStart, EpisodeStartSet, GameLoop, LOOP_SECONDS};
@@ -62,30 +64,48 @@ impl Plugin for PhysicsPlugin {
                 pull_from_rapier.in_set(PhysicsSet::Writeback),
             ),
         );
-        app.add_systems(EpisodeStart, set_up_world.in_set(EpisodeStartSet::Spawn));
+        app.add_systems(
+            EpisodeStart,
+            fresh_physics_world.in_set(EpisodeStartSet::Physics),
+        );
     }
 }
 
 #[derive(Component)]
 pub struct MapEdge;
 
-/// Once per simulation: tunes the rapier world and puts four fixed boxes just outside
-/// the map.
-fn set_up_world(
+/// Every episode starts in a new rapier world holding only four fixed boxes just outside
+/// the map. Rapier's handles, broad-phase tree and contact graph would otherwise carry the
+/// episodes before (which bodies came and went, in what order) into the solver's order,
+/// and an episode would play differently in a new simulation than in one that had played
+/// others: a resumed training run restores its episodes in flight in new simulations.
+fn fresh_physics_world(
     mut commands: Commands,
     scenario: Res<ActiveScenario>,
-    edges: Query<(), With<MapEdge>>,
-    mut contexts: Query<&mut RapierContextSimulation>,
+    edges: Query<Entity, With<MapEdge>>,
+    mut contexts: Query<(
+        &mut RapierContextSimulation,
+        &mut RapierContextColliders,
+        &mut RapierRigidBodySet,
+        &mut RapierContextJoints,
+    )>,
 ) {
-    if !edges.is_empty() {
-        return;
+    for edge in &edges {
+        commands.entity(edge).despawn();
     }
-    for mut context in &mut contexts {
+    for (mut simulation, mut colliders, mut bodies, mut joints) in &mut contexts {
+        *colliders = RapierContextColliders::default();
+        *bodies = RapierRigidBodySet::default();
+        *joints = RapierContextJoints::default();
+        simulation.islands = IslandManager::new();
+        simulation.narrow_phase = NarrowPhase::new();
+        simulation.ccd_solver = CCDSolver::new();
+        simulation.pipeline = PhysicsPipeline::new();
         // A few dozen small bodies: the incremental BVH optimiser costs more than it saves,
         // and size-relative change margins spare tree updates for slow units.
-        context.broad_phase =
+        simulation.broad_phase =
             BroadPhaseBvh::with_optimization_strategy(BvhOptimizationStrategy::None);
-        context.broad_phase.adaptive_change_detection_margin = true;
+        simulation.broad_phase.adaptive_change_detection_margin = true;
     }
     let (w, h) = (scenario.0.map_width, scenario.0.map_height);
     let t = 1.0; // half thickness

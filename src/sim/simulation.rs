@@ -4,6 +4,8 @@
 use std::hash::{Hash, Hasher};
 use std::sync::Arc;
 
+use rand_pcg::Pcg64Mcg;
+
 use bevy::ecs::query::QueryState;
 use bevy::prelude::*;
 
@@ -81,6 +83,9 @@ pub struct Simulation {
     world: World,
     units: QueryState<UnitQuery>,
     scenario: Arc<Scenario>,
+    /// The random stream as the current episode started: with it and the episode's
+    /// orders, the episode can be played again in another simulation.
+    episode_rng: Pcg64Mcg,
 }
 
 impl Simulation {
@@ -100,10 +105,12 @@ impl Simulation {
         start_headless(&mut app);
         let mut world = std::mem::take(app.world_mut());
         let units = world.query::<UnitQuery>();
+        let episode_rng = world.resource::<SimRng>().0.clone();
         let mut sim = Self {
             world,
             units,
             scenario,
+            episode_rng,
         };
         sim.reset();
         sim
@@ -115,7 +122,21 @@ impl Simulation {
 
     /// Starts a new episode with a new random layout.
     pub fn reset(&mut self) {
+        self.episode_rng = self.world.resource::<SimRng>().0.clone();
         self.world.run_schedule(EpisodeStart);
+    }
+
+    /// The random stream's state when the current episode started.
+    pub fn episode_rng(&self) -> &Pcg64Mcg {
+        &self.episode_rng
+    }
+
+    /// Starts an episode from a random stream state that [`episode_rng`](Self::episode_rng)
+    /// returned, here or in another simulation of the same scenario: given the same
+    /// orders, it plays as that episode did (the world keeps nothing else across episodes).
+    pub fn reset_from(&mut self, rng: Pcg64Mcg) {
+        self.world.resource_mut::<SimRng>().0 = rng;
+        self.reset();
     }
 
     /// Runs up to `loops` game loops, stopping early when the episode ends. Called on a
@@ -275,7 +296,9 @@ impl Simulation {
                 },
             )
             .collect();
-        units.sort_by_key(|u| (u.side, u.entity));
+        // Query order is spawn order within an episode; entity ids are not (they are
+        // recycled from the episodes before).
+        units.sort_by_key(|u| u.side);
         units
     }
 

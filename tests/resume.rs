@@ -1,0 +1,231 @@
+//! Resuming interrupted training runs: real `skirmish train` processes killed with
+//! SIGKILL (during checkpoint writes too), then `train --resume`, against an
+//! uninterrupted run of the same configuration.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use rand::{RngExt, SeedableRng};
+use skirmish::agent::Model;
+use skirmish::agent::run::{self, METRICS_FILE};
+use skirmish::agent::resume;
+
+mod common;
+
+const STEPS: &str = "2400";
+
+/// Overrides of the tiny preset: a checkpoint every `every` env steps.
+fn config_file(dir: &Path, every: u64) -> PathBuf {
+    let path = dir.join(format!("checkpoint-every-{every}.toml"));
+    std::fs::write(&path, format!("checkpoint_every = {every}\n")).unwrap();
+    path
+}
+
+fn train(out: &Path, config: &Path, stderr: Stdio) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_skirmish"))
+        .args(["train", "--preset", "tiny", "--scenario", "8m", "--steps", STEPS])
+        .args(["--device", "cpu", "--threads", "1", "--seed", "3", "--config"])
+        .arg(config)
+        .arg("--out")
+        .arg(out)
+        .env("RAYON_NUM_THREADS", "1")
+        .stdout(Stdio::null())
+        .stderr(stderr)
+        .spawn()
+        .unwrap()
+}
+
+fn resume_run(out: &Path, stderr: Stdio) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_skirmish"))
+        .args(["train", "--device", "cpu", "--threads", "1", "--resume"])
+        .arg(out)
+        .env("RAYON_NUM_THREADS", "1")
+        .stdout(Stdio::null())
+        .stderr(stderr)
+        .spawn()
+        .unwrap()
+}
+
+/// Waits for a child started with stderr piped; its stderr.
+fn finish(child: Child) -> String {
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+    assert!(output.status.success(), "the run failed: {stderr}");
+    stderr
+}
+
+fn kill(mut child: Child) {
+    child.kill().unwrap(); // SIGKILL on Unix
+    child.wait().unwrap();
+}
+
+/// Names in the run directory that a finished run must not keep: temporary files and
+/// folders of interrupted writes, and resume folders.
+fn leftovers(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.') || n.starts_with("resume-"))
+        .collect()
+}
+
+/// What a killed run directory must offer: a readable configuration; once it has a
+/// checkpoint, a loadable model and the resume folder it names, whole.
+fn check_loads(dir: &Path) {
+    run::read_run_config(dir).unwrap();
+    let Some(info) = run::read_checkpoint(dir).unwrap() else {
+        return;
+    };
+    Model::load(dir, &burn::tensor::Device::flex()).unwrap();
+    let name = info.resume.expect("an unfinished checkpoint names its resume folder");
+    let (folder, state) = resume::read_state(dir, &name).unwrap();
+    assert_eq!(state.env_steps, info.env_steps);
+    for file in [
+        resume::ONLINE_FILE,
+        resume::TARGET_FILE,
+        resume::OPTIMIZER_FILE,
+        resume::MEMORY_FILE,
+    ] {
+        assert!(folder.join(file).is_file(), "{name}/{file} is missing");
+    }
+}
+
+/// The "N env steps, N episodes, N learner updates" line a finished run prints.
+fn counts(stderr: &str) -> String {
+    let line = stderr
+        .lines()
+        .find(|l| l.contains("learner updates in"))
+        .unwrap_or_else(|| panic!("no summary line in {stderr}"));
+    line[..line.find(" in ").unwrap()].to_string()
+}
+
+/// The run without interruption: its directory and its summary line.
+fn uninterrupted(root: &Path, config: &Path) -> (PathBuf, String) {
+    let dir = root.join("uninterrupted");
+    let stderr = finish(train(&dir, config, Stdio::piped()));
+    (dir, counts(&stderr))
+}
+
+fn same_files(a: &Path, b: &Path, file: &str) {
+    assert_eq!(
+        std::fs::read_to_string(a.join(file)).unwrap(),
+        std::fs::read_to_string(b.join(file)).unwrap(),
+        "{file} differs"
+    );
+}
+
+#[test]
+fn ten_kills_at_random_moments_all_recover_and_the_run_ends_as_an_uninterrupted_one() {
+    let root = tempdir("kills");
+    // A checkpoint every 3 rounds of the 8 environments: the run spends much of its time
+    // writing them.
+    let config = config_file(&root, 24);
+    let (reference, reference_counts) = uninterrupted(&root, &config);
+
+    let dir = root.join("killed");
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(7);
+    let mut torn = 0;
+    for kill_number in 0..10 {
+        let child = match kill_number {
+            0 => train(&dir, &config, Stdio::null()),
+            _ => resume_run(&dir, Stdio::null()),
+        };
+        let started = Instant::now();
+        if kill_number % 2 == 0 {
+            // Start-up takes a few hundred milliseconds; the run itself a few seconds.
+            std::thread::sleep(Duration::from_millis(rng.random_range(400..2500)));
+        } else {
+            // As soon as a new checkpoint's temporary folder appears (after the first
+            // checkpoint of this process: by then what earlier kills left is removed),
+            // plus a random instant of its write.
+            let steps = || run::read_checkpoint(&dir).ok().flatten().map(|c| c.env_steps);
+            let before = steps();
+            let writing = || leftovers(&dir).iter().any(|n| n.ends_with(resume::PARTIAL_SUFFIX));
+            while (steps() == before || !writing()) && started.elapsed() < Duration::from_secs(20) {
+                std::thread::sleep(Duration::from_micros(200));
+            }
+            std::thread::sleep(Duration::from_micros(rng.random_range(0..3000)));
+        }
+        kill(child);
+        eprintln!(
+            "kill {kill_number} after {:?}: checkpoint at env step {:?}",
+            started.elapsed(),
+            run::read_checkpoint(&dir).unwrap().map(|c| c.env_steps)
+        );
+        check_loads(&dir);
+        // Kills inside a checkpoint leave a temporary file or folder, or a resume folder
+        // that checkpoint.toml does not name yet.
+        let named = run::read_checkpoint(&dir).unwrap().and_then(|c| c.resume);
+        torn += usize::from(leftovers(&dir).iter().any(|n| Some(n) != named.as_ref()));
+    }
+    let stderr = finish(resume_run(&dir, Stdio::piped()));
+    eprintln!("{torn} of 10 kills landed inside a checkpoint write");
+    assert!(leftovers(&dir).is_empty(), "left: {:?}", leftovers(&dir));
+    let info = run::read_checkpoint(&dir).unwrap().unwrap();
+    assert!(info.finished && info.env_steps == STEPS.parse::<u64>().unwrap());
+    // Each resume played its episodes in flight again bit-exactly and continued with the
+    // same random streams: the run ends as if it had never stopped.
+    assert_eq!(counts(&stderr), reference_counts);
+    same_files(&dir, &reference, METRICS_FILE);
+    same_files(&dir, &reference, run::EVAL_FILE);
+}
+
+#[test]
+fn a_run_resumed_at_a_checkpoint_boundary_matches_the_uninterrupted_run() {
+    let root = tempdir("boundary");
+    let config = config_file(&root, 80);
+    let (reference, reference_counts) = uninterrupted(&root, &config);
+    let dir = root.join("resumed");
+    let child = train(&dir, &config, Stdio::null());
+    let checkpoint = dir.join(run::CHECKPOINT_FILE);
+    while !std::fs::read_to_string(&checkpoint).is_ok_and(|t| t.contains("env_steps = 800\n")) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    kill(child);
+    let stderr = finish(resume_run(&dir, Stdio::piped()));
+    // Env steps, episodes and learner updates.
+    assert_eq!(counts(&stderr), reference_counts);
+    let rows = |d: &Path| std::fs::read_to_string(d.join(METRICS_FILE)).unwrap().lines().count();
+    assert_eq!(rows(&dir), rows(&reference));
+    same_files(&dir, &reference, METRICS_FILE);
+    // A finished run says so and changes nothing.
+    let again = finish(resume_run(&dir, Stdio::piped()));
+    assert!(again.contains("finished at 2400 env steps"), "{again}");
+    same_files(&dir, &reference, METRICS_FILE);
+}
+
+#[test]
+fn resuming_refuses_what_it_cannot_continue() {
+    let root = tempdir("refusals");
+    // Not a run directory.
+    let (ok, _, err) = common::run_binary(&["train", "--resume", root.to_str().unwrap()]);
+    assert!(!ok && err.contains("not a run directory"), "{err}");
+    // --resume takes the run's own configuration; others conflict.
+    let (ok, _, err) = common::run_binary(&["train", "--resume", "x", "--steps", "5"]);
+    assert!(!ok && err.contains("cannot be used with"), "{err}");
+    // A checkpoint that another version of skirmish wrote.
+    let config = config_file(&root, 80);
+    let dir = root.join("run");
+    let child = train(&dir, &config, Stdio::null());
+    while !run::read_checkpoint(&dir).is_ok_and(|c| c.is_some()) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    kill(child);
+    let info = run::read_checkpoint(&dir).unwrap().unwrap();
+    let state_file = dir.join(info.resume.unwrap()).join(resume::STATE_FILE);
+    let text = std::fs::read_to_string(&state_file).unwrap();
+    let version = format!("\"version\":\"{}\"", resume::VERSION);
+    assert!(text.contains(&version));
+    std::fs::write(&state_file, text.replace(&version, "\"version\":\"0.0.1-old\"")).unwrap();
+    let output = resume_run(&dir, Stdio::piped()).wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success() && err.contains("written by skirmish 0.0.1-old"), "{err}");
+}
+
+fn tempdir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("skirmish-resume-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
