@@ -359,3 +359,70 @@ fn malformed_experiment_files_name_file_line_and_field() {
         );
     }
 }
+
+/// A training job killed by SIGKILL part-way resumes from its last checkpoint when the job
+/// runs again, and ends as the uninterrupted job does.
+#[test]
+fn an_interrupted_training_job_resumes_where_it_stopped() {
+    let root = tempdir("interrupted");
+    let file = root.join("one.toml");
+    std::fs::write(
+        &file,
+        r#"
+name = "one"
+description = "One training job."
+preset = "tiny"
+seed = 5
+
+[[run]]
+name = "r"
+scenarios = ["8m"]
+steps = 1600
+config = { checkpoint_every = 80, eval_episodes = 4 }
+"#,
+    )
+    .unwrap();
+    let file = file.to_str().unwrap();
+    let jobs = root.join("jobs");
+    let (ok, _, err) = run_binary(&["experiment", file, "--emit-jobs", jobs.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let line = std::fs::read_to_string(jobs.join("jobs.txt")).unwrap();
+    let id = line.trim().rsplit("--job ").next().unwrap().to_string();
+    let job = |out: &Path| -> Command {
+        let mut command = Command::new(env!("CARGO_BIN_EXE_skirmish"));
+        command
+            .args(["experiment", file, "--device", "cpu", "--threads", "1", "--job", &id])
+            .arg("--out")
+            .arg(out)
+            .env("RAYON_NUM_THREADS", "1");
+        command
+    };
+    let run_dir = |out: &Path| out.join("r").join("seed5");
+
+    let whole = root.join("whole");
+    assert!(job(&whole).output().unwrap().status.success());
+
+    let cut = root.join("cut");
+    let mut child = job(&cut)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let checkpoint = run_dir(&cut).join("checkpoint.toml");
+    while !std::fs::read_to_string(&checkpoint).is_ok_and(|t| t.contains("env_steps = 400\n")) {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let again = job(&cut).output().unwrap();
+    let log = String::from_utf8_lossy(&again.stderr);
+    assert!(again.status.success(), "{log}");
+    assert!(log.contains("resumed"), "{log}");
+    for name in ["metrics.csv", "eval.json"] {
+        assert_eq!(
+            std::fs::read_to_string(run_dir(&cut).join(name)).unwrap(),
+            std::fs::read_to_string(run_dir(&whole).join(name)).unwrap(),
+            "{name}"
+        );
+    }
+}

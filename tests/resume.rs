@@ -211,6 +211,10 @@ fn resuming_refuses_what_it_cannot_continue() {
     while !run::read_checkpoint(&dir).is_ok_and(|c| c.is_some()) {
         std::thread::sleep(Duration::from_millis(5));
     }
+    // Not while another process trains in it.
+    let output = resume_run(&dir, Stdio::piped()).wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success() && err.contains("another process is training"), "{err}");
     kill(child);
     let info = run::read_checkpoint(&dir).unwrap().unwrap();
     let state_file = dir.join(info.resume.unwrap()).join(resume::STATE_FILE);

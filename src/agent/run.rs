@@ -23,6 +23,30 @@ pub const TARGET_FILE: &str = "target.bpk";
 pub const CHECKPOINT_FILE: &str = "checkpoint.toml";
 pub const METRICS_FILE: &str = "metrics.csv";
 pub const EVAL_FILE: &str = "eval.json";
+pub const LOCK_FILE: &str = "train.lock";
+
+/// Locks `dir` for the training process that holds the returned file (the OS lets go when
+/// the process ends, killed or not): two processes in one run directory would interleave
+/// their checkpoints and metrics.
+pub fn lock_run_dir(dir: &Path) -> anyhow::Result<std::fs::File> {
+    let path = dir.join(LOCK_FILE);
+    let file = std::fs::File::options()
+        .create(true)
+        .write(true)
+        .truncate(false)
+        .open(&path)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    match file.try_lock() {
+        Ok(()) => Ok(file),
+        Err(std::fs::TryLockError::WouldBlock) => anyhow::bail!(
+            "{}: another process is training in this run directory",
+            dir.display()
+        ),
+        Err(std::fs::TryLockError::Error(e)) => {
+            Err(e).with_context(|| format!("cannot lock {}", path.display()))
+        }
+    }
+}
 
 /// Everything that determines a run: with it, the run can be repeated exactly.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -179,6 +179,8 @@ pub struct Trainer {
     envs_made: u64,
     metrics: Option<csv::Writer<std::fs::File>>,
     recent_scores: std::collections::VecDeque<f32>,
+    /// Held while this trainer writes its run directory.
+    _lock: Option<std::fs::File>,
 }
 
 const STOPPED: &str = "training stopped, the last checkpoint is kept";
@@ -224,9 +226,12 @@ impl Trainer {
             .map(|(first, scenario)| Lane::start(scenario, first, &input, &config.learning))
             .collect();
         let memory = ReplayMemory::new(config.replay.capacity, config.replay.priorities());
-        let metrics = match &options.out {
-            Some(dir) => Some(Self::prepare_run_dir(dir, &options)?),
-            None => None,
+        let (metrics, lock) = match &options.out {
+            Some(dir) => {
+                let (metrics, lock) = Self::prepare_run_dir(dir, &options)?;
+                (Some(metrics), Some(lock))
+            }
+            None => (None, None),
         };
         Ok(Self {
             input,
@@ -241,6 +246,7 @@ impl Trainer {
             envs_made,
             metrics,
             recent_scores: Default::default(),
+            _lock: lock,
             options,
         })
     }
@@ -250,6 +256,7 @@ impl Trainer {
     pub fn restore(options: TrainOptions) -> anyhow::Result<Self> {
         let dir = options.out.clone().context("resuming needs the run directory")?;
         let recorded = run::read_run_config(&dir)?;
+        let lock = run::lock_run_dir(&dir)?;
         let differ = resume::differences(&recorded, &options.run_config());
         anyhow::ensure!(
             differ.is_empty(),
@@ -324,6 +331,7 @@ impl Trainer {
             envs_made: state.envs_made,
             metrics: Some(metrics),
             recent_scores: state.recent_scores.into(),
+            _lock: Some(lock),
             options,
         })
     }
@@ -370,13 +378,15 @@ impl Trainer {
     fn prepare_run_dir(
         dir: &std::path::Path,
         options: &TrainOptions,
-    ) -> anyhow::Result<csv::Writer<std::fs::File>> {
+    ) -> anyhow::Result<(csv::Writer<std::fs::File>, std::fs::File)> {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let lock = run::lock_run_dir(dir)?;
         let run = options.run_config();
         run::write_atomic(&dir.join(CONFIG_FILE), toml::to_string(&run)?.as_bytes())?;
         let path = dir.join(METRICS_FILE);
-        Ok(csv::Writer::from_path(&path)
-            .with_context(|| format!("cannot write {}", path.display()))?)
+        let metrics = csv::Writer::from_path(&path)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        Ok((metrics, lock))
     }
 
     pub fn env_steps(&self) -> u64 {
