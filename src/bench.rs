@@ -438,16 +438,29 @@ pub fn bench_checkpoint(
     let mut memory = ReplayMemory::new(capacity, config.replay.priorities());
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(0);
     let mut env = Env::new(scenario.clone(), 0);
-    let sparse = |o: &crate::env::Observation| Arc::new(SparseState::from_compact(&o.compact(&input.features)));
+    let sparse = |o: &crate::env::Observation| {
+        Arc::new(SparseState::from_compact(&o.compact(&input.features)))
+    };
     let mut observation = env.reset().observation;
     let mut state = sparse(&observation);
     let mut pending = NStepBuffer::new(1, config.learning.discount);
     while memory.len() < capacity {
-        let action = random_action(available_bits(&observation.available_actions), size, &mut rng);
+        let action = random_action(
+            available_bits(&observation.available_actions),
+            size,
+            &mut rng,
+        );
         let step = env.step(&action.to_action(size))?;
         let next = sparse(&step.observation);
         let last = step.last();
-        for t in pending.push(state, action, step.reward, &next, available_bits(&step.observation.available_actions), last) {
+        for t in pending.push(
+            state,
+            action,
+            step.reward,
+            &next,
+            available_bits(&step.observation.available_actions),
+            last,
+        ) {
             memory.push(t);
         }
         (observation, state) = match last {
@@ -459,7 +472,12 @@ pub fn bench_checkpoint(
             false => (step.observation, next),
         };
     }
-    let network = QNetwork::new(&config.network, input.channels, &device.clone().autodiff(), 0);
+    let network = QNetwork::new(
+        &config.network,
+        input.channels,
+        &device.clone().autodiff(),
+        0,
+    );
     let mut learner = Learner::new(
         network,
         config.learning.clone(),
@@ -467,10 +485,13 @@ pub fn bench_checkpoint(
         device.autodiff(),
         input,
     );
-    let batch: Vec<&Transition> = (0..config.learning.batch_size).map(|i| memory.get(i)).collect();
+    let batch: Vec<&Transition> = (0..config.learning.batch_size)
+        .map(|i| memory.get(i))
+        .collect();
     learner.learn(&batch, &vec![1.0; batch.len()]);
 
-    let dir = std::env::temp_dir().join(format!("skirmish-bench-checkpoint-{}", std::process::id()));
+    let dir =
+        std::env::temp_dir().join(format!("skirmish-bench-checkpoint-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let start = Instant::now();
     let files = resume::ResumeFiles {

@@ -664,7 +664,11 @@ fn an_episode_replays_exactly_in_a_new_env_from_its_start_rng() {
                 }
                 observation = original.reset().observation;
                 let b = restored.reset().observation;
-                assert_eq!(observation.compact(features).codes, b.compact(features).codes, "{name}: episode {ended} after the restore");
+                assert_eq!(
+                    observation.compact(features).codes,
+                    b.compact(features).codes,
+                    "{name}: episode {ended} after the restore"
+                );
             }
         }
     }

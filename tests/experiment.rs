@@ -391,7 +391,16 @@ config = { checkpoint_every = 80, eval_episodes = 4 }
     let job = |out: &Path| -> Command {
         let mut command = Command::new(env!("CARGO_BIN_EXE_skirmish"));
         command
-            .args(["experiment", file, "--device", "cpu", "--threads", "1", "--job", &id])
+            .args([
+                "experiment",
+                file,
+                "--device",
+                "cpu",
+                "--threads",
+                "1",
+                "--job",
+                &id,
+            ])
             .arg("--out")
             .arg(out)
             .env("RAYON_NUM_THREADS", "1");

@@ -8,8 +8,8 @@ use std::time::{Duration, Instant};
 
 use rand::{RngExt, SeedableRng};
 use skirmish::agent::Model;
-use skirmish::agent::run::{self, METRICS_FILE};
 use skirmish::agent::resume;
+use skirmish::agent::run::{self, METRICS_FILE};
 
 mod common;
 
@@ -24,8 +24,24 @@ fn config_file(dir: &Path, every: u64) -> PathBuf {
 
 fn train(out: &Path, config: &Path, stderr: Stdio) -> Child {
     Command::new(env!("CARGO_BIN_EXE_skirmish"))
-        .args(["train", "--preset", "tiny", "--scenario", "8m", "--steps", STEPS])
-        .args(["--device", "cpu", "--threads", "1", "--seed", "3", "--config"])
+        .args([
+            "train",
+            "--preset",
+            "tiny",
+            "--scenario",
+            "8m",
+            "--steps",
+            STEPS,
+        ])
+        .args([
+            "--device",
+            "cpu",
+            "--threads",
+            "1",
+            "--seed",
+            "3",
+            "--config",
+        ])
         .arg(config)
         .arg("--out")
         .arg(out)
@@ -78,7 +94,9 @@ fn check_loads(dir: &Path) {
         return;
     };
     Model::load(dir, &burn::tensor::Device::flex()).unwrap();
-    let name = info.resume.expect("an unfinished checkpoint names its resume folder");
+    let name = info
+        .resume
+        .expect("an unfinished checkpoint names its resume folder");
     let (folder, state) = resume::read_state(dir, &name).unwrap();
     assert_eq!(state.env_steps, info.env_steps);
     for file in [
@@ -139,9 +157,18 @@ fn ten_kills_at_random_moments_all_recover_and_the_run_ends_as_an_uninterrupted_
             // As soon as a new checkpoint's temporary folder appears (after the first
             // checkpoint of this process: by then what earlier kills left is removed),
             // plus a random instant of its write.
-            let steps = || run::read_checkpoint(&dir).ok().flatten().map(|c| c.env_steps);
+            let steps = || {
+                run::read_checkpoint(&dir)
+                    .ok()
+                    .flatten()
+                    .map(|c| c.env_steps)
+            };
             let before = steps();
-            let writing = || leftovers(&dir).iter().any(|n| n.ends_with(resume::PARTIAL_SUFFIX));
+            let writing = || {
+                leftovers(&dir)
+                    .iter()
+                    .any(|n| n.ends_with(resume::PARTIAL_SUFFIX))
+            };
             while (steps() == before || !writing()) && started.elapsed() < Duration::from_secs(20) {
                 std::thread::sleep(Duration::from_micros(200));
             }
@@ -186,7 +213,12 @@ fn a_run_resumed_at_a_checkpoint_boundary_matches_the_uninterrupted_run() {
     let stderr = finish(resume_run(&dir, Stdio::piped()));
     // Env steps, episodes and learner updates.
     assert_eq!(counts(&stderr), reference_counts);
-    let rows = |d: &Path| std::fs::read_to_string(d.join(METRICS_FILE)).unwrap().lines().count();
+    let rows = |d: &Path| {
+        std::fs::read_to_string(d.join(METRICS_FILE))
+            .unwrap()
+            .lines()
+            .count()
+    };
     assert_eq!(rows(&dir), rows(&reference));
     same_files(&dir, &reference, METRICS_FILE);
     // A finished run says so and changes nothing.
@@ -214,17 +246,27 @@ fn resuming_refuses_what_it_cannot_continue() {
     // Not while another process trains in it.
     let output = resume_run(&dir, Stdio::piped()).wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&output.stderr);
-    assert!(!output.status.success() && err.contains("another process is training"), "{err}");
+    assert!(
+        !output.status.success() && err.contains("another process is training"),
+        "{err}"
+    );
     kill(child);
     let info = run::read_checkpoint(&dir).unwrap().unwrap();
     let state_file = dir.join(info.resume.unwrap()).join(resume::STATE_FILE);
     let text = std::fs::read_to_string(&state_file).unwrap();
     let version = format!("\"version\":\"{}\"", resume::VERSION);
     assert!(text.contains(&version));
-    std::fs::write(&state_file, text.replace(&version, "\"version\":\"0.0.1-old\"")).unwrap();
+    std::fs::write(
+        &state_file,
+        text.replace(&version, "\"version\":\"0.0.1-old\""),
+    )
+    .unwrap();
     let output = resume_run(&dir, Stdio::piped()).wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&output.stderr);
-    assert!(!output.status.success() && err.contains("written by skirmish 0.0.1-old"), "{err}");
+    assert!(
+        !output.status.success() && err.contains("written by skirmish 0.0.1-old"),
+        "{err}"
+    );
 }
 
 fn tempdir(name: &str) -> PathBuf {

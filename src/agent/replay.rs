@@ -301,14 +301,17 @@ impl ReplayMemory {
         anyhow::ensure!(
             snapshot.leaves.is_some() == prioritized.is_some(),
             "its replay memory is {}, the configuration's is not",
-            if prioritized.is_some() { "uniform" } else { "prioritized" }
+            if prioritized.is_some() {
+                "uniform"
+            } else {
+                "prioritized"
+            }
         );
         let states: Vec<Arc<SparseState>> = snapshot.states.into_iter().map(Arc::new).collect();
         let state = |i: u32| {
-            states
-                .get(i as usize)
-                .cloned()
-                .ok_or_else(|| anyhow::anyhow!("its replay memory names state {i} of {}", states.len()))
+            states.get(i as usize).cloned().ok_or_else(|| {
+                anyhow::anyhow!("its replay memory names state {i} of {}", states.len())
+            })
         };
         let mut memory = Self::new(capacity, prioritized);
         anyhow::ensure!(

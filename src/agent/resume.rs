@@ -197,12 +197,7 @@ pub fn reopen_metrics(path: &Path, rows: u64) -> anyhow::Result<csv::Writer<std:
 /// Where two values differ, as `path: recorded -> here` lines (their JSON form compared
 /// field by field): what a refusal to resume under another configuration names.
 pub fn differences(recorded: &impl Serialize, here: &impl Serialize) -> Vec<String> {
-    fn walk(
-        path: &str,
-        a: &serde_json::Value,
-        b: &serde_json::Value,
-        out: &mut Vec<String>,
-    ) {
+    fn walk(path: &str, a: &serde_json::Value, b: &serde_json::Value, out: &mut Vec<String>) {
         use serde_json::Value::Object;
         match (a, b) {
             (Object(a), Object(b)) => {

@@ -81,8 +81,8 @@ pub fn read_checkpoint(dir: &Path) -> anyhow::Result<Option<CheckpointInfo>> {
     if !path.exists() {
         return Ok(None);
     }
-    let text =
-        std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
     Ok(Some(toml::from_str(&text).with_context(|| {
         format!("{}: malformed checkpoint record", path.display())
     })?))

@@ -30,14 +30,14 @@ use burn::tensor::Device;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
+use super::action::ComponentAction;
 use super::action::available_bits;
+use super::config::LearningConfig;
 use super::config::TrainConfig;
 use super::learner::Learner;
 use super::metrics::{EpisodeContext, EpisodeTally, MetricsRow, outcome_score};
 use super::network::QNetwork;
 use super::policy::{Decision, DqnPlayer, Exploration, InputSpec, Policy};
-use super::action::ComponentAction;
-use super::config::LearningConfig;
 use super::replay::{NStepBuffer, ReplayMemory, Transition};
 use super::resume::{self, LaneState, ResumeFiles, TrainerState};
 use super::run::{
@@ -96,7 +96,12 @@ struct Lane {
 }
 
 impl Lane {
-    fn start(scenario: usize, first: TimeStep, input: &InputSpec, learning: &LearningConfig) -> Self {
+    fn start(
+        scenario: usize,
+        first: TimeStep,
+        input: &InputSpec,
+        learning: &LearningConfig,
+    ) -> Self {
         Self {
             scenario,
             units: first.observation.own_units,
@@ -146,13 +151,23 @@ impl Lane {
 
     /// Plays the saved episode again in `env` (a new env of its scenario) up to where it
     /// stood, rebuilding the pending n-step returns (their transitions were stored before).
-    fn restore(saved: &LaneState, env: &mut Env, input: &InputSpec, learning: &LearningConfig) -> anyhow::Result<Self> {
+    fn restore(
+        saved: &LaneState,
+        env: &mut Env,
+        input: &InputSpec,
+        learning: &LearningConfig,
+    ) -> anyhow::Result<Self> {
         let first = env.reset_from(saved.episode_rng.clone());
         let mut lane = Self::start(saved.scenario, first, input, learning);
         for action in &saved.actions {
             let step = env.step(&action.to_action(input.size))?;
-            anyhow::ensure!(step.outcome.is_none(), "an episode in flight ended early when played again");
-            let state = Arc::new(SparseState::from_compact(&step.observation.compact(&input.features)));
+            anyhow::ensure!(
+                step.outcome.is_none(),
+                "an episode in flight ended early when played again"
+            );
+            let state = Arc::new(SparseState::from_compact(
+                &step.observation.compact(&input.features),
+            ));
             lane.advance(*action, step, state);
         }
         anyhow::ensure!(
@@ -195,7 +210,12 @@ impl Trainer {
     pub fn new(options: TrainOptions) -> anyhow::Result<Self> {
         let input = Self::input(&options)?;
         let config = &options.config;
-        let mut network = QNetwork::new(&config.network, input.channels, &options.device, options.seed);
+        let mut network = QNetwork::new(
+            &config.network,
+            input.channels,
+            &options.device,
+            options.seed,
+        );
         if let Some(from) = &options.init_from {
             let donor = run::read_run_config(from)?;
             anyhow::ensure!(
@@ -254,7 +274,10 @@ impl Trainer {
     /// Continues the interrupted run in `options.out` from its last checkpoint, exactly as
     /// it would have gone on. `options` must give the run's recorded configuration.
     pub fn restore(options: TrainOptions) -> anyhow::Result<Self> {
-        let dir = options.out.clone().context("resuming needs the run directory")?;
+        let dir = options
+            .out
+            .clone()
+            .context("resuming needs the run directory")?;
         let recorded = run::read_run_config(&dir)?;
         let lock = run::lock_run_dir(&dir)?;
         let differ = resume::differences(&recorded, &options.run_config());
@@ -276,7 +299,11 @@ impl Trainer {
             )
         })?;
         let (folder, state) = resume::read_state(&dir, &name)?;
-        let hashes: Vec<String> = options.scenarios.iter().map(crate::recording::scenario_hash).collect();
+        let hashes: Vec<String> = options
+            .scenarios
+            .iter()
+            .map(crate::recording::scenario_hash)
+            .collect();
         anyhow::ensure!(
             hashes == state.scenario_hashes,
             "{}: a training scenario ({}) changed since the run started",
@@ -285,12 +312,21 @@ impl Trainer {
         );
         anyhow::ensure!(
             state.lanes.len() == options.config.envs
-                && state.lanes.iter().all(|l| l.scenario < options.scenarios.len()),
-            "{}: its trainer state does not fit the configuration", dir.display()
+                && state
+                    .lanes
+                    .iter()
+                    .all(|l| l.scenario < options.scenarios.len()),
+            "{}: its trainer state does not fit the configuration",
+            dir.display()
         );
         let input = Self::input(&options)?;
         let config = &options.config;
-        let fresh = QNetwork::new(&config.network, input.channels, &options.device, options.seed);
+        let fresh = QNetwork::new(
+            &config.network,
+            input.channels,
+            &options.device,
+            options.seed,
+        );
         let online = run::load_network(&folder.join(resume::ONLINE_FILE), fresh)?;
         let target = run::load_network(&folder.join(resume::TARGET_FILE), online.valid())?;
         let mut learner = Self::learner(&options, online, &input);
@@ -303,13 +339,17 @@ impl Trainer {
         let memory_path = folder.join(resume::MEMORY_FILE);
         let bytes = std::fs::read(&memory_path)
             .with_context(|| format!("cannot read {}", memory_path.display()))?;
-        let memory = ReplayMemory::from_bytes(&bytes, config.replay.capacity, config.replay.priorities())
-            .with_context(|| memory_path.display().to_string())?;
+        let memory =
+            ReplayMemory::from_bytes(&bytes, config.replay.capacity, config.replay.priorities())
+                .with_context(|| memory_path.display().to_string())?;
         let mut envs = Vec::with_capacity(state.lanes.len());
         let mut lanes = Vec::with_capacity(state.lanes.len());
         for saved in &state.lanes {
             // The seed is never drawn from: the episode restarts from its saved stream.
-            let mut env = Env::new(config.network.observe(&options.scenarios[saved.scenario]), 0);
+            let mut env = Env::new(
+                config.network.observe(&options.scenarios[saved.scenario]),
+                0,
+            );
             lanes.push(
                 Lane::restore(saved, &mut env, &input, &config.learning)
                     .with_context(|| dir.display().to_string())?,
@@ -689,7 +729,10 @@ pub enum Resumed {
 /// not evaluated, its evaluation only. `options` must give the run's recorded
 /// configuration: another one is refused, naming what differs.
 pub fn resume(options: TrainOptions, progress: &indicatif::ProgressBar) -> anyhow::Result<Resumed> {
-    let dir = options.out.clone().context("resuming needs the run directory")?;
+    let dir = options
+        .out
+        .clone()
+        .context("resuming needs the run directory")?;
     let differ = resume::differences(&run::read_run_config(&dir)?, &options.run_config());
     anyhow::ensure!(
         differ.is_empty(),

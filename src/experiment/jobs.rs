@@ -232,7 +232,9 @@ impl Plan {
         match existing_run(&job.dir)? {
             // Interrupted (or killed before its evaluation): it goes on where it stopped.
             Some(found) if found == expected => {
-                if let crate::agent::Resumed::Completed(..) = crate::agent::resume(options, &progress)? {
+                if let crate::agent::Resumed::Completed(..) =
+                    crate::agent::resume(options, &progress)?
+                {
                     eprintln!("{}: resumed and finished", job.dir.display());
                 }
             }
