@@ -18,6 +18,8 @@
 //!         loss <- sum_d mean over users of w m_d Huber(y - Q_d(s, a_d))  component_loss
 //!         Adam step on loss; priorities <- mean_d |y - Q_d|     ReplayMemory::update_priorities
 //!     at each multiple of `target_update` passed: Q_target <- Q  Learner::update_target
+//!     at each multiple of `checkpoint_every`: the networks, and  Trainer::checkpoint,
+//!         all that resuming needs                               resume::write
 //! evaluate the greedy policy                                    Trainer::evaluate
 //! ```
 
@@ -278,15 +280,8 @@ impl Trainer {
             .out
             .clone()
             .context("resuming needs the run directory")?;
-        let recorded = run::read_run_config(&dir)?;
+        ensure_same_run(&dir, &options)?;
         let lock = run::lock_run_dir(&dir)?;
-        let differ = resume::differences(&recorded, &options.run_config());
-        anyhow::ensure!(
-            differ.is_empty(),
-            "{} holds a run of another configuration: {}",
-            dir.display(),
-            differ.join("; ")
-        );
         let info = run::read_checkpoint(&dir)?
             .with_context(|| format!("{} has no checkpoint yet", dir.display()))?;
         anyhow::ensure!(!info.finished, "{}: the run is finished", dir.display());
@@ -715,6 +710,18 @@ fn evaluate_run(policy: &Policy, options: &TrainOptions) -> anyhow::Result<Vec<E
     Ok(rows)
 }
 
+/// Refuses, naming the fields that differ, options other than those `dir`'s run recorded.
+fn ensure_same_run(dir: &std::path::Path, options: &TrainOptions) -> anyhow::Result<()> {
+    let differ = resume::differences(&run::read_run_config(dir)?, &options.run_config());
+    anyhow::ensure!(
+        differ.is_empty(),
+        "{} holds a run of another configuration: {}",
+        dir.display(),
+        differ.join("; ")
+    );
+    Ok(())
+}
+
 /// What resuming a run directory found and did.
 pub enum Resumed {
     /// The run had finished and been evaluated before: nothing was done.
@@ -733,13 +740,7 @@ pub fn resume(options: TrainOptions, progress: &indicatif::ProgressBar) -> anyho
         .out
         .clone()
         .context("resuming needs the run directory")?;
-    let differ = resume::differences(&run::read_run_config(&dir)?, &options.run_config());
-    anyhow::ensure!(
-        differ.is_empty(),
-        "{} holds a run of another configuration: {}",
-        dir.display(),
-        differ.join("; ")
-    );
+    ensure_same_run(&dir, &options)?;
     match run::read_checkpoint(&dir)? {
         Some(info) if info.finished && dir.join(EVAL_FILE).exists() => {
             Ok(Resumed::AlreadyFinished(info))
