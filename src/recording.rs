@@ -18,7 +18,9 @@ use crate::env::{Action, Env, FunctionId, Point, StepType};
 use crate::scenario::{SHIPPED_SCENARIOS, Scenario, UnitTypes, resolve_scenario};
 use crate::sim::Outcome;
 
-pub const FORMAT: &str = "skirmish-recording/1";
+/// Version 2: episodes start in a new physics world and ties go by spawn order, not entity
+/// id, so version 1 files (made before) no longer play back as they were recorded.
+pub const FORMAT: &str = "skirmish-recording/2";
 
 /// FNV-1a, 64 bits: stable across platforms and Rust versions (unlike `DefaultHasher`).
 pub fn fnv1a(bytes: &[u8]) -> u64 {
