@@ -159,7 +159,7 @@ struct TrainArgs {
     init_from: Option<PathBuf>,
     /// Continue the interrupted run in this directory where its last checkpoint left it,
     /// with its recorded configuration (a finished run says so and does nothing).
-    #[arg(long, conflicts_with_all = ["scenario", "steps", "seed", "preset", "config", "out", "init_from", "envs"])]
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["scenario", "steps", "seed", "preset", "config", "out", "init_from", "envs"])]
     resume: Option<PathBuf>,
     /// Environments stepped together (default: the preset's).
     #[arg(long)]
