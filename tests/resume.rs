@@ -125,6 +125,13 @@ fn uninterrupted(root: &Path, config: &Path) -> (PathBuf, String) {
     (dir, counts(&stderr))
 }
 
+/// Waits until the run's checkpoint record names an env step that `wanted` accepts.
+fn wait_for_checkpoint(dir: &Path, wanted: impl Fn(u64) -> bool) {
+    while !run::read_checkpoint(dir).is_ok_and(|c| c.is_some_and(|c| wanted(c.env_steps))) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
 fn same_files(a: &Path, b: &Path, file: &str) {
     assert_eq!(
         std::fs::read_to_string(a.join(file)).unwrap(),
@@ -205,10 +212,7 @@ fn a_run_resumed_at_a_checkpoint_boundary_matches_the_uninterrupted_run() {
     let (reference, reference_counts) = uninterrupted(&root, &config);
     let dir = root.join("resumed");
     let child = train(&dir, &config, Stdio::null());
-    let checkpoint = dir.join(run::CHECKPOINT_FILE);
-    while !std::fs::read_to_string(&checkpoint).is_ok_and(|t| t.contains("env_steps = 800\n")) {
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    wait_for_checkpoint(&dir, |steps| steps == 800);
     kill(child);
     let stderr = finish(resume_run(&dir, Stdio::piped()));
     // Env steps, episodes and learner updates.
@@ -240,9 +244,7 @@ fn resuming_refuses_what_it_cannot_continue() {
     let config = config_file(&root, 80);
     let dir = root.join("run");
     let child = train(&dir, &config, Stdio::null());
-    while !run::read_checkpoint(&dir).is_ok_and(|c| c.is_some()) {
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    wait_for_checkpoint(&dir, |_| true);
     // Not while another process trains in it.
     let output = resume_run(&dir, Stdio::piped()).wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&output.stderr);

@@ -67,6 +67,15 @@ pub struct TrainOptions {
 }
 
 impl TrainOptions {
+    /// Each training scenario's hash as resolved (unit statistics included): what tells
+    /// a resume that a scenario file changed since the run started.
+    pub fn scenario_hashes(&self) -> Vec<String> {
+        self.scenarios
+            .iter()
+            .map(crate::recording::scenario_hash)
+            .collect()
+    }
+
     /// What the run directory's `config.toml` records for these options (at least one
     /// scenario needed).
     pub fn run_config(&self) -> RunConfig {
@@ -294,13 +303,8 @@ impl Trainer {
             )
         })?;
         let (folder, state) = resume::read_state(&dir, &name)?;
-        let hashes: Vec<String> = options
-            .scenarios
-            .iter()
-            .map(crate::recording::scenario_hash)
-            .collect();
         anyhow::ensure!(
-            hashes == state.scenario_hashes,
+            options.scenario_hashes() == state.scenario_hashes,
             "{}: a training scenario ({}) changed since the run started",
             dir.display(),
             options.scenario_names.join(", ")
@@ -630,12 +634,7 @@ impl Trainer {
             state: TrainerState {
                 format: resume::FORMAT,
                 version: resume::VERSION.into(),
-                scenario_hashes: self
-                    .options
-                    .scenarios
-                    .iter()
-                    .map(crate::recording::scenario_hash)
-                    .collect(),
+                scenario_hashes: self.options.scenario_hashes(),
                 env_steps: self.env_steps,
                 episodes: self.episodes,
                 updates: self.updates,

@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use super::plan::{
     Donor, EvaluateJob, JobKind, Plan, SelectJob, Subject, TrainJob, scenario_label,
 };
-use crate::agent::run::{self, CHECKPOINT_FILE, CONFIG_FILE, CheckpointInfo, EVAL_FILE, RunConfig};
+use crate::agent::run::{self, CONFIG_FILE, CheckpointInfo, EVAL_FILE, RunConfig};
 use crate::agent::{Model, TrainConfig, TrainOptions, Trainer, evaluate_policy};
 use crate::eval::{self, EvalRow};
 use crate::scenario::{Scenario, UnitTypes, resolve_scenario};
@@ -80,8 +80,7 @@ fn write_json<T: Serialize>(path: &Path, value: &T) -> anyhow::Result<()> {
 
 /// A finished run's checkpoint, if the directory holds one.
 pub fn finished_checkpoint(dir: &Path) -> Option<CheckpointInfo> {
-    let text = std::fs::read_to_string(dir.join(CHECKPOINT_FILE)).ok()?;
-    let info: CheckpointInfo = toml::from_str(&text).ok()?;
+    let info = run::read_checkpoint(dir).ok()??;
     (info.finished && dir.join(EVAL_FILE).exists()).then_some(info)
 }
 
