@@ -10,7 +10,7 @@ use skirmish::recording::{Recording, ScenarioSource};
 use skirmish::scenario::{
     Mechanic, SHIPPED_SCENARIOS, Scenario, UnitTypes, expand_all, resolve_scenario,
 };
-use skirmish::sim::{EpisodeStatus, Outcome, Simulation};
+use skirmish::sim::{EpisodeStatus, OutcomeCounts, Simulation};
 
 /// StarCraft II-style combat micro for deep RL, without StarCraft II.
 #[derive(Parser)]
@@ -805,14 +805,8 @@ fn eval(sources: &[ScenarioSource], args: &EvalArgs) -> anyhow::Result<()> {
             progress.set_message(format!("{} {name}", scenario.name));
             let adapted = model.adapt(scenario)?;
             let policy = model.policy(&adapted);
-            let make = |player_seed: u64| -> Box<dyn skirmish::players::Player> {
-                Box::new(skirmish::agent::policy::DqnPlayer::new(
-                    name.clone(),
-                    policy.clone(),
-                    args.epsilon,
-                    player_seed,
-                ))
-            };
+            let make =
+                skirmish::agent::policy::DqnPlayer::factory(name.clone(), policy, args.epsilon);
             let row = skirmish::eval::evaluate_recorded(
                 &adapted,
                 &name,
@@ -954,7 +948,7 @@ fn simulate(scenario: Scenario, episodes: u32, seed: u64) -> anyhow::Result<()> 
     anyhow::ensure!(episodes >= 1, "--episodes must be at least 1");
     let name = scenario.name.clone();
     let mut sim = Simulation::new(scenario, seed);
-    let (mut counts, mut loops, mut time_limited) = ([0u32; 3], 0u64, 0u32);
+    let (mut counts, mut loops, mut time_limited) = (OutcomeCounts::default(), 0u64, 0u32);
     // Folds every episode's final state: equal checksums mean identical episodes.
     let mut checksum = 0u64;
     for _ in 0..episodes {
@@ -965,15 +959,15 @@ fn simulate(scenario: Scenario, episodes: u32, seed: u64) -> anyhow::Result<()> 
         };
         loops += sim.episode().game_loop as u64;
         time_limited += u32::from(sim.episode().game_loop >= sim.scenario().time_limit_loops());
-        counts[outcome as usize] += 1;
+        counts.record(outcome);
         checksum = checksum.rotate_left(5) ^ sim.state_hash();
     }
     let mean_s = loops as f64 / episodes as f64 / skirmish::sim::GAME_LOOPS_PER_SECOND as f64;
     println!(
         "{name}: {episodes} episodes (seed {seed}), player idle vs the built-in opponent\n  wins {}  draws {}  losses {}\n  mean episode length {:.1} game seconds ({:.0} game loops), {time_limited} reached the time limit\n  checksum {checksum:016x}",
-        counts[Outcome::Win as usize],
-        counts[Outcome::Draw as usize],
-        counts[Outcome::Loss as usize],
+        counts.wins,
+        counts.draws,
+        counts.losses,
         mean_s,
         loops as f64 / episodes as f64
     );

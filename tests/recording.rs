@@ -241,7 +241,7 @@ fn eval_records_what_it_scores() {
     .unwrap();
     assert_eq!(plain, recorded, "recording does not change the results");
 
-    let mut counts = [0u32; 3];
+    let mut counts = skirmish::sim::OutcomeCounts::default();
     let mut files: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().path())
@@ -252,8 +252,11 @@ fn eval_records_what_it_scores() {
         let recording = Recording::load(file).unwrap();
         let verified = recording.verify(file, &UnitTypes::shipped()).unwrap();
         for e in &verified.episodes {
-            counts[e.outcome as usize] += 1;
+            counts.record(e.outcome);
         }
     }
-    assert_eq!(counts, [recorded.wins, recorded.draws, recorded.losses]);
+    assert_eq!(
+        (counts.wins, counts.draws, counts.losses),
+        (recorded.wins, recorded.draws, recorded.losses)
+    );
 }

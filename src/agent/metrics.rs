@@ -15,7 +15,7 @@ pub struct MetricsRow {
     pub episode: u64,
     pub scenario: String,
     pub reward: f32,
-    pub outcome: &'static str,
+    pub outcome: Outcome,
     pub length: u32,
     /// The player's units at the episode's start (reward scales with it).
     pub units: u32,
@@ -102,23 +102,6 @@ impl EpisodeTally {
     }
 }
 
-fn outcome_name(outcome: Outcome) -> &'static str {
-    match outcome {
-        Outcome::Win => "win",
-        Outcome::Draw => "draw",
-        Outcome::Loss => "loss",
-    }
-}
-
-/// Win 1, draw 0.5, loss 0.
-pub fn outcome_score(outcome: Outcome) -> f32 {
-    match outcome {
-        Outcome::Win => 1.0,
-        Outcome::Draw => 0.5,
-        Outcome::Loss => 0.0,
-    }
-}
-
 /// Where an episode happened, for its metrics row.
 pub struct EpisodeContext {
     pub env_step: u64,
@@ -147,7 +130,7 @@ impl EpisodeTally {
             episode: at.episode,
             scenario: at.scenario,
             reward: self.reward,
-            outcome: outcome_name(outcome),
+            outcome,
             length: self.length,
             units: at.units,
             epsilon: at.epsilon,

@@ -216,6 +216,15 @@ impl DqnPlayer {
             rng: Pcg64Mcg::seed_from_u64(seed),
         }
     }
+
+    /// What an evaluation asks for: a player per environment lane, from the lane's seed.
+    pub fn factory(
+        name: String,
+        policy: Policy,
+        epsilon: f64,
+    ) -> impl Fn(u64) -> Box<dyn Player> + Sync {
+        move |seed| Box::new(Self::new(name.clone(), policy.clone(), epsilon, seed))
+    }
 }
 
 impl Player for DqnPlayer {

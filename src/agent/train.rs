@@ -37,7 +37,7 @@ use super::action::available_bits;
 use super::config::LearningConfig;
 use super::config::TrainConfig;
 use super::learner::Learner;
-use super::metrics::{EpisodeContext, EpisodeTally, MetricsRow, outcome_score};
+use super::metrics::{EpisodeContext, EpisodeTally, MetricsRow};
 use super::network::QNetwork;
 use super::policy::{Decision, DqnPlayer, Exploration, InputSpec, Policy};
 use super::replay::{NStepBuffer, ReplayMemory, Transition};
@@ -520,7 +520,7 @@ impl Trainer {
         if self.recent_scores.len() == 100 {
             self.recent_scores.pop_front();
         }
-        self.recent_scores.push_back(outcome_score(outcome));
+        self.recent_scores.push_back(outcome.score() as f32);
         let record = tally.record(
             EpisodeContext {
                 env_step: self.env_steps,
@@ -771,14 +771,7 @@ pub fn evaluate_policy(
     epsilon: f64,
     threads: usize,
 ) -> anyhow::Result<EvalRow> {
-    let make = |player_seed: u64| -> Box<dyn crate::players::Player> {
-        Box::new(DqnPlayer::new(
-            name.to_string(),
-            policy.clone(),
-            epsilon,
-            player_seed,
-        ))
-    };
+    let make = DqnPlayer::factory(name.to_string(), policy.clone(), epsilon);
     let progress = indicatif::ProgressBar::hidden();
     Ok(eval::evaluate(
         scenario, name, &make, episodes, seed, threads, &progress,

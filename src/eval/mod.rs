@@ -13,7 +13,7 @@ use crate::env::{ActionError, Env, VecEnv, env_seed};
 use crate::players::Player;
 use crate::recording::{Recorder, ScenarioSource};
 use crate::scenario::Scenario;
-use crate::sim::Outcome;
+use crate::sim::{Outcome, OutcomeCounts};
 
 pub use compare::{Comparison, ReferenceTable};
 
@@ -34,6 +34,20 @@ pub struct EvalRow {
     pub losses: u32,
     /// (wins + draws / 2) / episodes.
     pub score: f64,
+}
+
+impl EvalRow {
+    pub fn new(scenario: &str, player: &str, counts: OutcomeCounts) -> Self {
+        Self {
+            scenario: scenario.to_string(),
+            player: player.to_string(),
+            episodes: counts.episodes(),
+            wins: counts.wins,
+            draws: counts.draws,
+            losses: counts.losses,
+            score: counts.score(),
+        }
+    }
 }
 
 /// Plays `episodes` episodes of `scenario`, each lane with its own player from
@@ -98,11 +112,11 @@ pub fn evaluate_recorded(
         let mine = (episodes as usize).saturating_sub(lane).div_ceil(lanes);
         let mut recorder = record
             .map(|r| Recorder::new(r.source, scenario, env_seed(seed, lane as u64), player_name));
-        let mut counts = [0u32; 3];
+        let mut counts = OutcomeCounts::default();
         for _ in 0..mine {
             let outcome =
                 play_episode_recorded(env, player.as_mut(), &agent_steps, recorder.as_mut())?;
-            counts[outcome as usize] += 1;
+            counts.record(outcome);
             progress.inc(1);
         }
         if let (Some(recorder), Some(to)) = (recorder, record) {
@@ -115,21 +129,11 @@ pub fn evaluate_recorded(
         }
         Ok::<_, EvalError>(counts)
     });
-    let mut total = [0u32; 3];
+    let mut total = OutcomeCounts::default();
     for c in counts {
-        let c = c?;
-        (0..3).for_each(|k| total[k] += c[k]);
+        total += c?;
     }
-    let [wins, draws, losses] = total;
-    Ok(EvalRow {
-        scenario: scenario.name.clone(),
-        player: player_name.to_string(),
-        episodes,
-        wins,
-        draws,
-        losses,
-        score: (wins as f64 + draws as f64 / 2.0) / episodes.max(1) as f64,
-    })
+    Ok(EvalRow::new(&scenario.name, player_name, total))
 }
 
 /// One whole episode; returns its outcome.

@@ -12,6 +12,7 @@ use super::plan::{Group, JobKind, Plan, Subject, scenario_label};
 use super::plots::{Line, line_chart};
 use crate::agent::run::{EVAL_FILE, METRICS_FILE};
 use crate::eval::EvalRow;
+use crate::sim::Outcome;
 
 pub const REPORT_FILE: &str = "report.md";
 const TABLES_DIR: &str = "tables";
@@ -24,7 +25,7 @@ const WINDOW: usize = 100;
 struct Episode {
     env_step: u64,
     reward: f64,
-    outcome: String,
+    outcome: Outcome,
     units: u32,
     no_op: f64,
     select_rect: f64,
@@ -74,14 +75,6 @@ fn smoothed(episodes: &[Episode], value: impl Fn(&Episode) -> f64) -> Vec<(f64, 
     out
 }
 
-fn episode_score(e: &Episode) -> f64 {
-    match e.outcome.as_str() {
-        "win" => 1.0,
-        "draw" => 0.5,
-        _ => 0.0,
-    }
-}
-
 /// What one model's run directory says about it.
 struct RunFacts {
     episodes: Vec<Episode>,
@@ -100,7 +93,8 @@ impl RunFacts {
 
     fn training_score(&self) -> Option<f64> {
         let last = &self.episodes[self.episodes.len().saturating_sub(WINDOW)..];
-        (!last.is_empty()).then(|| last.iter().map(episode_score).sum::<f64>() / last.len() as f64)
+        (!last.is_empty())
+            .then(|| last.iter().map(|e| e.outcome.score()).sum::<f64>() / last.len() as f64)
     }
 
     fn final_reward(&self) -> Option<f64> {

@@ -8,6 +8,7 @@ use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 
 use super::components::*;
+use super::outcome::Outcome;
 use super::spawn;
 use super::{EpisodeStart, EpisodeStartSet, GAME_LOOPS_PER_SECOND, GameLoop, GameLoopSet};
 use crate::scenario::{Scenario, UnitType};
@@ -24,14 +25,6 @@ impl SimRng {
     pub fn new(seed: u64) -> Self {
         Self(Pcg64Mcg::seed_from_u64(seed))
     }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Outcome {
-    Win,
-    Draw,
-    Loss,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
