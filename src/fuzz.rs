@@ -37,6 +37,34 @@ pub struct Violation {
 }
 
 /// Plays `actions` fuzzed actions on one environment of `scenario`.
+impl std::fmt::Display for FuzzReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}: {} actions ({} rejected), {} episodes: every invariant held",
+            self.scenario, self.actions, self.rejected, self.episodes
+        )
+    }
+}
+
+/// [`fuzz`] on each scenario, `actions` split evenly over them, one scenario per task of
+/// a pool of `threads`; the reports in the scenarios' order.
+pub fn fuzz_all(
+    scenarios: &[Scenario],
+    actions: u64,
+    seed: u64,
+    threads: usize,
+) -> anyhow::Result<Vec<FuzzReport>> {
+    use rayon::prelude::*;
+    let each = actions.div_ceil(scenarios.len().max(1) as u64);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
+    let reports: Vec<Result<FuzzReport, Violation>> =
+        pool.install(|| scenarios.par_iter().map(|s| fuzz(s, each, seed)).collect());
+    Ok(reports.into_iter().collect::<Result<_, _>>()?)
+}
+
 pub fn fuzz(scenario: &Scenario, actions: u64, seed: u64) -> Result<FuzzReport, Violation> {
     let mut env = Env::new(scenario.clone(), seed);
     let mut rng = Pcg64Mcg::seed_from_u64(seed ^ 0xF022);

@@ -212,3 +212,31 @@ impl Model {
         )
     }
 }
+
+/// Where a new run is written: `out` if it holds no run yet, else (no `out`)
+/// `runs/<scenarios>-<preset>-seed<seed>`, numbered `-2`, `-3`, ... if taken.
+pub fn new_run_dir(
+    out: Option<&Path>,
+    scenarios: &[String],
+    preset: &str,
+    seed: u64,
+) -> anyhow::Result<PathBuf> {
+    if let Some(out) = out {
+        anyhow::ensure!(
+            !out.join(CONFIG_FILE).exists(),
+            "{} already holds a run; choose another --out, or continue it with \
+             `skirmish train --resume {}`",
+            out.display(),
+            out.display()
+        );
+        return Ok(out.to_path_buf());
+    }
+    let base = format!("runs/{}-{preset}-seed{seed}", scenarios.join("+"));
+    Ok((1..)
+        .map(|n| match n {
+            1 => PathBuf::from(&base),
+            n => PathBuf::from(format!("{base}-{n}")),
+        })
+        .find(|p| !p.exists())
+        .expect("a free name"))
+}

@@ -10,7 +10,7 @@ use indicatif::ProgressBar;
 use serde::{Deserialize, Serialize};
 
 use crate::env::{ActionError, Env, VecEnv, env_seed};
-use crate::players::Player;
+use crate::players::{Player, Scripted};
 use crate::recording::{Recorder, ScenarioSource};
 use crate::scenario::Scenario;
 use crate::sim::{Outcome, OutcomeCounts};
@@ -134,6 +134,68 @@ pub fn evaluate_recorded(
         total += c?;
     }
     Ok(EvalRow::new(&scenario.name, player_name, total))
+}
+
+/// A player for each environment lane, from the lane's seed.
+pub type PlayerFactory<'a> = Box<dyn Fn(u64) -> Box<dyn Player> + Sync + 'a>;
+
+/// Something a score table has rows for: a scripted player, a trained model.
+pub struct Contender<'a> {
+    pub name: String,
+    /// The scenario as this contender plays it (a model sees its own screen size), and
+    /// its players.
+    prepare: Box<dyn Fn(&Scenario) -> anyhow::Result<(Scenario, PlayerFactory<'a>)> + 'a>,
+}
+
+impl<'a> Contender<'a> {
+    pub fn new(
+        name: String,
+        prepare: impl Fn(&Scenario) -> anyhow::Result<(Scenario, PlayerFactory<'a>)> + 'a,
+    ) -> Self {
+        Self {
+            name,
+            prepare: Box::new(prepare),
+        }
+    }
+
+    pub fn scripted(player: Scripted) -> Self {
+        Self::new(player.name().to_string(), move |scenario| {
+            Ok((scenario.clone(), Box::new(move |seed| player.player(seed))))
+        })
+    }
+}
+
+/// Every contender on every scenario, `episodes` each, in that order (the scenario the
+/// outer loop); recordings go to `record_dir` when given.
+#[allow(clippy::too_many_arguments)]
+pub fn score_table(
+    sources: &[ScenarioSource],
+    contenders: &[Contender],
+    episodes: u32,
+    seed: u64,
+    threads: usize,
+    progress: &ProgressBar,
+    record_dir: Option<&Path>,
+) -> anyhow::Result<Vec<EvalRow>> {
+    let mut rows = Vec::new();
+    for source in sources {
+        let record = record_dir.map(|dir| RecordTo { dir, source });
+        for contender in contenders {
+            progress.set_message(format!("{} {}", source.scenario.name, contender.name));
+            let (scenario, players) = (contender.prepare)(&source.scenario)?;
+            rows.push(evaluate_recorded(
+                &scenario,
+                &contender.name,
+                &players,
+                episodes,
+                seed,
+                threads,
+                progress,
+                record.as_ref(),
+            )?);
+        }
+    }
+    Ok(rows)
 }
 
 /// One whole episode; returns its outcome.

@@ -4,6 +4,7 @@
 mod combat;
 mod components;
 mod episode;
+mod idle;
 mod movement;
 mod opponent;
 mod orders;
@@ -19,6 +20,7 @@ use bevy::prelude::*;
 pub use combat::{CombatPlugin, Hit, HitLog, damage_dealt};
 pub use components::*;
 pub use episode::{ActiveScenario, EpisodePlugin, EpisodeState, EpisodeStatus, SimRng};
+pub use idle::{IdleReport, play_idle};
 pub use movement::MovementPlugin;
 pub use opponent::BuiltInOpponentPlugin;
 pub use orders::{ARRIVAL_SLACK, FORMATION_BOX, OrdersPlugin, group_goals, group_goals_on_map};
