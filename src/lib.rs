@@ -23,5 +23,6 @@ pub mod players;
 pub mod recording;
 pub mod scenario;
 pub mod sim;
+pub mod stable_hash;
 #[cfg(feature = "viewer")]
 pub mod viewer;

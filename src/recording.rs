@@ -17,24 +17,21 @@ use serde::{Deserialize, Serialize};
 use crate::env::{Action, Env, FunctionId, Point, StepType};
 use crate::scenario::{SHIPPED_SCENARIOS, Scenario, UnitTypes, resolve_scenario};
 use crate::sim::Outcome;
+use crate::stable_hash::fnv1a;
 
-/// Version 2: episodes start in a new physics world and ties go by spawn order, not entity
-/// id, so version 1 files (made before) no longer play back as they were recorded.
-pub const FORMAT: &str = "skirmish-recording/2";
-
-/// FNV-1a, 64 bits: stable across platforms and Rust versions (unlike `DefaultHasher`).
-pub fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
-        (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
-    })
-}
+/// Version 3: state and scenario hashes are FNV-1a of defined bytes (version 2's state
+/// hash was `DefaultHasher`'s, its scenario hash of the `Debug` text). Version 2: episodes
+/// start in a new physics world and ties go by spawn order.
+pub const FORMAT: &str = "skirmish-recording/3";
 
 /// A hash of everything that decides how a scenario plays (map, armies with their full unit
 /// statistics, rules, screen): not where it was loaded from.
 pub fn scenario_hash(scenario: &Scenario) -> String {
     let mut s = scenario.clone();
     s.origin = String::new();
-    format!("{:016x}", fnv1a(format!("{s:?}").as_bytes()))
+    // postcard's encoding is specified (little-endian floats, varint integers).
+    let bytes = postcard::to_stdvec(&s).expect("a scenario serialises");
+    format!("{:016x}", fnv1a(&bytes))
 }
 
 /// A scenario together with the text it was parsed from.
@@ -242,11 +239,17 @@ impl Recording {
         let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {name}"))?;
         let recording: Recording = serde_json::from_str(&text)
             .with_context(|| format!("{name}: not a skirmish recording"))?;
-        ensure!(
-            recording.format == FORMAT,
-            "{name}: recording format {:?}, this build reads {FORMAT:?}",
-            recording.format
-        );
+        if recording.format != FORMAT {
+            let version = |f: &str| f.strip_prefix("skirmish-recording/")?.parse::<u32>().ok();
+            let which = match (version(&recording.format), version(FORMAT)) {
+                (Some(found), Some(ours)) if found < ours => "an older format",
+                _ => "a format this build does not know",
+            };
+            bail!(
+                "{name}: recorded by {which} ({:?}); this build reads {FORMAT:?}: record the episodes again",
+                recording.format
+            );
+        }
         let expected = recording.compute_checksum();
         ensure!(
             recording.checksum == expected,

@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::OnceLock;
 
 mod common;
 
@@ -84,31 +85,39 @@ fn csv_rows(path: &Path) -> Vec<Vec<String>> {
         .collect()
 }
 
+/// The tiny experiment run directly, once for all the tests of this file that read it:
+/// (the experiment file, its folder).
+fn direct_run() -> &'static (PathBuf, PathBuf) {
+    static RUN: OnceLock<(PathBuf, PathBuf)> = OnceLock::new();
+    RUN.get_or_init(|| {
+        let root = tempdir("e2e");
+        let file = root.join("tiny.toml");
+        std::fs::write(&file, EXPERIMENT).unwrap();
+        let direct = root.join("direct");
+        let (ok, stdout, stderr) = run_binary(&[
+            "experiment",
+            file.to_str().unwrap(),
+            "--out",
+            direct.to_str().unwrap(),
+            "--jobs",
+            "2",
+            "--device",
+            "cpu",
+        ]);
+        assert!(ok, "experiment failed:\n{stdout}\n{stderr}");
+        // 2 runs + 2 first-stage + 1 selection + 2 second-stage trainings, 2 scripted + 4
+        // model evaluations.
+        assert!(
+            stderr.contains("13 jobs ran, 0 were already done, 0 failed"),
+            "{stderr}"
+        );
+        (file, direct)
+    })
+}
+
 #[test]
-fn tiny_experiment_runs_resumes_and_emits_equivalent_jobs() {
-    let root = tempdir("e2e");
-    let file = root.join("tiny.toml");
-    std::fs::write(&file, EXPERIMENT).unwrap();
-    let direct = root.join("direct");
-    let (file_arg, direct_arg) = (file.to_str().unwrap(), direct.to_str().unwrap());
-
-    let (ok, stdout, stderr) = run_binary(&[
-        "experiment",
-        file_arg,
-        "--out",
-        direct_arg,
-        "--jobs",
-        "2",
-        "--device",
-        "cpu",
-    ]);
-    assert!(ok, "experiment failed:\n{stdout}\n{stderr}");
-    // 2 runs + 2 first-stage + 1 selection + 2 second-stage trainings, 2 scripted + 4 model evaluations.
-    assert!(
-        stderr.contains("13 jobs ran, 0 were already done, 0 failed"),
-        "{stderr}"
-    );
-
+fn the_report_has_its_sections_and_score_tables() {
+    let (_, direct) = direct_run();
     let report = std::fs::read_to_string(direct.join("report.md")).unwrap();
     assert!(report.contains("All 13 jobs are done."), "{report}");
     for section in [
@@ -168,7 +177,11 @@ fn tiny_experiment_runs_resumes_and_emits_equivalent_jobs() {
         let v: Vec<f64> = row[2..].iter().map(|c| c.parse().unwrap()).collect();
         assert!(v[0] <= v[1] && v[2] <= v[3], "{row:?}");
     }
+}
 
+#[test]
+fn best_on_next_starts_the_next_stage_from_the_best_model_on_its_scenarios() {
+    let (_, direct) = direct_run();
     // best_on_next: both second-stage models start from the first-stage model that scored
     // best on 8m, and the report and config say so.
     let selection: serde_json::Value = serde_json::from_str(
@@ -200,7 +213,12 @@ fn tiny_experiment_runs_resumes_and_emits_equivalent_jobs() {
         stage2["train"]["exploration"]["epsilon_start"].as_float(),
         Some(0.5)
     );
+}
 
+#[test]
+fn the_report_shows_each_group_s_curves() {
+    let (_, direct) = direct_run();
+    let report = std::fs::read_to_string(direct.join("report.md")).unwrap();
     // Curves: PNG files, one reward and one action-function chart per group.
     for group in ["runs-4m", "grow--stage1-4m", "grow--stage2-8m"] {
         for kind in ["reward", "functions", "greedy", "values"] {
@@ -210,9 +228,14 @@ fn tiny_experiment_runs_resumes_and_emits_equivalent_jobs() {
             assert!(report.contains(&format!("plots/{group}-{kind}.png")));
         }
     }
+}
 
+#[test]
+fn a_rerun_trains_nothing_and_writes_the_identical_report() {
+    let (file, direct) = direct_run();
+    let (file_arg, direct_arg) = (file.to_str().unwrap(), direct.to_str().unwrap());
     // Rerunning trains nothing and writes the identical report.
-    let before = files(&direct);
+    let before = files(direct);
     let (ok, _, stderr) = run_binary(&[
         "experiment",
         file_arg,
@@ -226,7 +249,7 @@ fn tiny_experiment_runs_resumes_and_emits_equivalent_jobs() {
         stderr.contains("0 jobs ran, 13 were already done"),
         "{stderr}"
     );
-    let after = files(&direct);
+    let after = files(direct);
     let without_logs = |f: &Vec<(PathBuf, Vec<u8>)>| -> Vec<(PathBuf, Vec<u8>)> {
         f.iter()
             .filter(|(p, _)| !p.starts_with("logs"))
@@ -238,7 +261,13 @@ fn tiny_experiment_runs_resumes_and_emits_equivalent_jobs() {
         without_logs(&after),
         "a rerun changed files"
     );
+}
 
+#[test]
+fn emitted_job_lines_run_by_a_shell_loop_make_the_same_folders() {
+    let (file, direct) = direct_run();
+    let (file_arg, direct_arg) = (file.to_str().unwrap(), direct.to_str().unwrap());
+    let root = tempdir("emitted");
     // The emitted job lines, run in order by a plain shell loop, make the same folders.
     let emitted = root.join("emitted");
     let jobs_dir = root.join("jobs");
@@ -303,7 +332,7 @@ fn tiny_experiment_runs_resumes_and_emits_equivalent_jobs() {
             .map(|(p, b)| (p, relocate(&b)))
             .collect()
     };
-    let (a, b) = (comparable(&direct), comparable(&emitted));
+    let (a, b) = (comparable(direct), comparable(&emitted));
     assert_eq!(
         a.iter().map(|f| &f.0).collect::<Vec<_>>(),
         b.iter().map(|f| &f.0).collect::<Vec<_>>()

@@ -18,8 +18,9 @@ use serde::{Deserialize, Serialize};
 use super::action::ComponentAction;
 use super::metrics::EpisodeTally;
 
-/// Bumped whenever what a resume folder holds changes meaning.
-pub const FORMAT: u32 = 1;
+/// Bumped whenever what a resume folder holds changes meaning (2: scenario hashes of
+/// defined bytes, not of `Debug` text).
+pub const FORMAT: u32 = 2;
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 
 pub const STATE_FILE: &str = "trainer.json";
@@ -232,5 +233,5 @@ pub fn differences(recorded: &impl Serialize, here: &impl Serialize) -> Vec<Stri
 /// FNV-1a of a state's occupied cells and their codes.
 pub fn state_hash(state: &crate::env::SparseState) -> u64 {
     let cells: Vec<u8> = state.cells.iter().flat_map(|c| c.to_le_bytes()).collect();
-    crate::recording::fnv1a(&[cells.as_slice(), &state.codes].concat())
+    crate::stable_hash::fnv1a(&[cells.as_slice(), &state.codes].concat())
 }

@@ -1,16 +1,16 @@
 //! Unit types: SC2 statistics as data (`assets/units.toml`).
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use toml::Spanned;
 
 use super::source::{AssetError, Source};
 use crate::sim::GAME_LOOPS_PER_SECOND;
 
 /// SC2 unit attributes, as a bit set so that bonus checks are one AND.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash, Serialize)]
 pub struct Attributes(u8);
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Attribute {
     Light,
@@ -31,7 +31,7 @@ impl Attributes {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct WeaponStats {
     pub damage: f32,
     /// Extra damage against targets with this attribute.
@@ -51,7 +51,7 @@ impl WeaponStats {
     }
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct UnitType {
     pub name: String,
     /// SC2's unit type id (Marine 48, ...), what PySC2's `unit_type` layer shows.

@@ -1,7 +1,6 @@
 //! The headless facade a driver (the environment layer, a benchmark, a test) uses:
 //! create from a scenario and seed, give orders, advance game loops, read the state.
 
-use std::hash::{Hash, Hasher};
 use std::sync::Arc;
 
 use rand_pcg::Pcg64Mcg;
@@ -19,6 +18,7 @@ use super::{
     start_headless,
 };
 use crate::scenario::{Scenario, UnitType};
+use crate::stable_hash::Fnv1a;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SimulationOptions {
@@ -305,11 +305,12 @@ impl Simulation {
     /// A hash of every unit's position, health, shields and cooldown: equal hashes over a
     /// whole episode mean a bit-identical trajectory.
     pub fn state_hash(&mut self) -> u64 {
-        let mut hasher = std::collections::hash_map::DefaultHasher::new();
+        let mut hash = Fnv1a::new();
         let episode = self.episode().clone();
-        (episode.index, episode.game_loop).hash(&mut hasher);
-        for u in self.units() {
-            (u.entity, u.side).hash(&mut hasher);
+        hash.u64(episode.index.into()).u64(episode.game_loop.into());
+        // Units in spawn order: entity ids are recycled from earlier episodes.
+        for (i, u) in self.units().iter().enumerate() {
+            hash.u64(i as u64).u64(u.side as u64);
             for x in [
                 u.position.x,
                 u.position.y,
@@ -317,10 +318,10 @@ impl Simulation {
                 u.shields.current,
                 u.weapon_cooldown,
             ] {
-                x.to_bits().hash(&mut hasher);
+                hash.f32(x);
             }
         }
-        hasher.finish()
+        hash.finish()
     }
 
     /// Direct access for layers built on top (the environment, the viewer).
