@@ -982,7 +982,7 @@ fn simulate(scenario: Scenario, episodes: u32, seed: u64) -> anyhow::Result<()> 
 
 #[cfg(feature = "viewer")]
 fn watch(args: WatchArgs, unit_types: UnitTypes) -> anyhow::Result<()> {
-    use skirmish::viewer::{Agent, Driver, DriverConfig};
+    use skirmish::viewer::{Driver, DriverConfig, Pilot};
     let source = ScenarioSource::load(&args.scenario, &unit_types)?;
     let agent = match (&args.model, args.player) {
         (Some(dir), _) => {
@@ -997,9 +997,9 @@ fn watch(args: WatchArgs, unit_types: UnitTypes) -> anyhow::Result<()> {
                 .map(|c| c.as_os_str().to_string_lossy().into_owned())
                 .collect();
             let name = parts.into_iter().rev().collect::<Vec<_>>().join("/");
-            Agent::model(name, model, &source.scenario)?
+            Pilot::model(name, model, &source.scenario)?
         }
-        (None, Some(player)) => Agent::Scripted(player.player(args.seed)),
+        (None, Some(player)) => Pilot::Scripted(player.player(args.seed)),
         (None, None) => anyhow::bail!("give --player or --model"),
     };
     let hot_reload = source.file().is_some();
@@ -1036,7 +1036,7 @@ fn watch(args: WatchArgs, unit_types: UnitTypes) -> anyhow::Result<()> {
 #[cfg(feature = "viewer")]
 fn replay(args: ReplayArgs, unit_types: UnitTypes) -> anyhow::Result<()> {
     use skirmish::viewer::driver::ReplayInfo;
-    use skirmish::viewer::{Agent, Driver, DriverConfig};
+    use skirmish::viewer::{Driver, DriverConfig, Pilot};
     let recording = Recording::load(&args.file)?;
     // Refuse a mismatched or tampered file before any window opens.
     let verified = recording.verify(&args.file, &unit_types)?;
@@ -1048,7 +1048,7 @@ fn replay(args: ReplayArgs, unit_types: UnitTypes) -> anyhow::Result<()> {
     );
     let mut source = ScenarioSource::load(&recording.scenario, &unit_types)?;
     source.scenario = verified.scenario.clone();
-    let mut config = DriverConfig::new(source, Agent::Replay(verified.actions));
+    let mut config = DriverConfig::new(source, Pilot::Replay(verified.actions));
     config.unit_types = unit_types;
     config.seed = recording.seed;
     config.speed = args.speed.parse().map_err(anyhow::Error::msg)?;

@@ -1,22 +1,31 @@
 //! The screenshot test: the viewer's drawing plugins render a fixed, seeded state into an
 //! image (no window, no display: Mesa's lavapipe is enough) and the pixels at the screen
 //! positions of known units must show their side's colour, the background elsewhere, and a
-//! health bar that shrinks after damage. Set SKIRMISH_SCREENSHOT_DIR to keep the pictures.
+//! health bar that shrinks after damage; the HUD's lines say what is shown. Set
+//! SKIRMISH_SCREENSHOT_DIR to keep the pictures.
+//!
+//! The driver test steps the driver's resources without rendering: a restarted episode
+//! plays out as before and rewrites the same recording, which then replays as recorded.
 #![cfg(feature = "viewer")]
 
 mod common;
 
+use bevy::app::App;
 use bevy::color::Color;
 use bevy::image::Image;
 use bevy::math::Vec2;
+use bevy::prelude::Text2d;
 
 use skirmish::env::Env;
 use skirmish::players::Scripted;
-use skirmish::recording::ScenarioSource;
-use skirmish::sim::{Side, Simulation, SimulationOptions, UnitState};
-use skirmish::viewer::battlefield::{BAR_HEIGHT, health_bar, palette};
-use skirmish::viewer::layout::to_picture;
-use skirmish::viewer::{Agent, Driver, DriverConfig, Offscreen, save_png};
+use skirmish::recording::{Recording, ScenarioSource};
+use skirmish::scenario::UnitTypes;
+use skirmish::sim::{Outcome, Side, Simulation, SimulationOptions, UnitState};
+use skirmish::viewer::battlefield::{BAR_HEIGHT, health_bar};
+use skirmish::viewer::driver::{HudMessages, ReplayCheck, ReplayInfo, Scoreboard};
+use skirmish::viewer::hud::HudText;
+use skirmish::viewer::layout::{FieldLayout, to_picture};
+use skirmish::viewer::{Driver, DriverConfig, DriverMut, Offscreen, Pilot, palette, save_png};
 
 fn close(got: Color, want: Color) -> bool {
     let (g, w) = (got.to_srgba(), want.to_srgba());
@@ -31,8 +40,7 @@ fn pixel(image: &Image, at: Vec2) -> Color {
 }
 
 /// Pixels of the health colour along the middle row of a unit's health bar.
-fn health_pixels(image: &Image, driver: &Driver, unit: &UnitState) -> u32 {
-    let layout = driver.layout;
+fn health_pixels(image: &Image, layout: FieldLayout, unit: &UnitState) -> u32 {
     let centre = layout.to_window(unit.position);
     let (left, width) = health_bar(centre, unit.radius * layout.scale());
     let y = left.y + BAR_HEIGHT / 2.0;
@@ -44,6 +52,17 @@ fn health_pixels(image: &Image, driver: &Driver, unit: &UnitState) -> u32 {
             )
         })
         .count() as u32
+}
+
+/// The text of one HUD line as last drawn.
+fn hud_line(view: &mut Offscreen, which: HudText) -> String {
+    let world = view.app.world_mut();
+    let mut lines = world.query::<(&HudText, &Text2d)>();
+    lines
+        .iter(world)
+        .find(|(w, _)| **w == which)
+        .map(|(_, text)| text.0.clone())
+        .expect("the HUD has that line")
 }
 
 fn keep(image: &Image, name: &str) -> std::path::PathBuf {
@@ -81,7 +100,7 @@ fn screenshot_shows_units_background_and_damage() {
         text: String::new(),
         scenario,
     };
-    let mut config = DriverConfig::new(source, Agent::Scripted(Scripted::Na.player(0)));
+    let mut config = DriverConfig::new(source, Pilot::Scripted(Scripted::Na.player(0)));
     config.env = Some(Env::from_simulation(sim));
     config.paused = true;
     let driver = Driver::new(config).unwrap();
@@ -108,10 +127,18 @@ fn screenshot_shows_units_background_and_damage() {
     let path = keep(&before, "viewer-before.png");
     assert!(path.exists());
 
+    assert_eq!(
+        hud_line(&mut view, HudText::Status),
+        "8m  |  NA  |  episode 1"
+    );
+    assert_eq!(
+        hud_line(&mut view, HudText::Score),
+        "game time   0.0 s | reward +0.00 | score W 0 D 0 L 0 | speed 1x | PAUSED"
+    );
     let driver = view.driver();
-    let units = driver.shown.units.clone();
+    let units = driver.shown().frame().units.clone();
     assert_eq!(units.len(), 2);
-    let layout = driver.layout;
+    let layout = driver.shown().layout();
     let (player, enemy) = (&units[0], &units[1]);
     assert_eq!((player.side, enemy.side), (Side::Player, Side::Enemy));
     let at = |u: &UnitState| layout.to_window(u.position);
@@ -134,7 +161,7 @@ fn screenshot_shows_units_background_and_damage() {
         close(before.get_color_at(2, 2).unwrap(), palette::BACKGROUND),
         "window corner"
     );
-    let full = health_pixels(&before, &driver, enemy);
+    let full = health_pixels(&before, layout, enemy);
     let (_, width) = health_bar(at(enemy), enemy.radius * layout.scale());
     assert!(
         full as f32 >= width - 1.0,
@@ -148,9 +175,16 @@ fn screenshot_shows_units_background_and_damage() {
     }
     let after = view.capture().unwrap();
     keep(&after, "viewer-after.png");
+    let score = hud_line(&mut view, HudText::Score);
+    assert!(
+        score.starts_with("game time   1.1 s | reward ")
+            && score.ends_with(" | score W 0 D 0 L 0 | speed 1x | PAUSED"),
+        "{score}"
+    );
     let driver = view.driver();
     let hurt = driver
-        .shown
+        .shown()
+        .frame()
         .units
         .iter()
         .find(|u| u.side == Side::Enemy)
@@ -164,7 +198,7 @@ fn screenshot_shows_units_background_and_damage() {
         hurt.position, enemy.position,
         "idle units in range stand still"
     );
-    let left = health_pixels(&after, &driver, &hurt);
+    let left = health_pixels(&after, layout, &hurt);
     let expected = width * hurt.health.current / hurt.health.max;
     assert!(left < full, "the bar shrinks: {left} < {full}");
     assert!(
@@ -172,4 +206,71 @@ fn screenshot_shows_units_background_and_damage() {
         "bar {left} px for {expected} px of health"
     );
     assert!(close(pixel(&after, at(&hurt)), palette::ENEMY));
+}
+
+/// The driver's resources in an app of their own: stepped by hand, nothing rendered.
+fn headless(config: DriverConfig) -> App {
+    let mut app = App::new();
+    Driver::new(config).unwrap().insert_into(app.world_mut());
+    app
+}
+
+/// Plays agent steps until an episode's last frame is shown.
+fn play_episode(app: &mut App) -> Outcome {
+    for _ in 0..10_000 {
+        DriverMut::new(app.world_mut()).play_step();
+        if let Some(outcome) = app.world().resource::<Scoreboard>().last_outcome() {
+            return outcome;
+        }
+    }
+    panic!("no episode ended in 10000 agent steps");
+}
+
+fn tally(app: &App) -> [u32; 3] {
+    let score = app.world().resource::<Scoreboard>();
+    [score.wins(), score.draws(), score.losses()]
+}
+
+#[test]
+fn restart_and_replay_keep_the_recording() {
+    let unit_types = UnitTypes::shipped();
+    let source = ScenarioSource::load("8m", &unit_types).unwrap();
+    let dir = std::env::temp_dir().join(format!("skirmish-driver-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("8m.json");
+    let mut config = DriverConfig::new(source, Pilot::Scripted(Scripted::Awn.player(0)));
+    config.record = Some(path.clone());
+    let mut app = headless(config);
+
+    let first = play_episode(&mut app);
+    let recorded = std::fs::read(&path).unwrap();
+    assert_eq!(tally(&app).iter().sum::<u32>(), 1);
+    assert_eq!(app.world().resource::<Scoreboard>().episode(), 1);
+
+    // Between episodes, R plays the one just shown again: it is taken off the score, ends
+    // the same way and is written again byte for byte.
+    DriverMut::new(app.world_mut()).restart();
+    assert_eq!(tally(&app), [0, 0, 0]);
+    assert_eq!(app.world().resource::<Scoreboard>().episode(), 1);
+    assert_eq!(play_episode(&mut app), first);
+    assert_eq!(tally(&app).iter().sum::<u32>(), 1);
+    assert_eq!(std::fs::read(&path).unwrap(), recorded);
+
+    let recording = Recording::load(&path).unwrap();
+    let verified = recording.verify(&path, &unit_types).unwrap();
+    assert_eq!(verified.episodes.len(), 1);
+    let mut source = ScenarioSource::load(&recording.scenario, &unit_types).unwrap();
+    source.scenario = verified.scenario.clone();
+    let mut config = DriverConfig::new(source, Pilot::Replay(verified.actions));
+    config.seed = recording.seed;
+    config.replay = Some(ReplayInfo {
+        file: path.clone(),
+        expected: verified.episodes,
+    });
+    let mut replay = headless(config);
+    assert_eq!(play_episode(&mut replay), first);
+    DriverMut::new(replay.world_mut()).play_step();
+    assert!(replay.world().resource::<ReplayCheck>().finished());
+    assert_eq!(replay.world().resource::<HudMessages>().error(), None);
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -14,6 +14,32 @@ pub fn channels(config: &FeatureConfig) -> usize {
     3 + categories(&config.hp_thresholds) + shield_channels(config) + usize::from(config.buffs)
 }
 
+impl FeatureConfig {
+    /// The input channels' names, in order (`self`, `hp 15-30`, ...): `channels` of them.
+    pub fn channel_names(&self) -> Vec<String> {
+        fn categories(what: &str, t: &[f32], out: &mut Vec<String>) {
+            for i in 0..=t.len() {
+                out.push(match (i.checked_sub(1).map(|j| t[j]), t.get(i)) {
+                    (None, Some(hi)) => format!("{what} < {hi}"),
+                    (Some(lo), Some(hi)) => format!("{what} {lo}-{hi}"),
+                    (Some(lo), None) => format!("{what} >= {lo}"),
+                    (None, None) => what.to_string(),
+                });
+            }
+        }
+        let mut out = vec!["self".into(), "enemy".into(), "selected".into()];
+        categories("hp", &self.hp_thresholds, &mut out);
+        if !self.shield_thresholds.is_empty() {
+            categories("shields", &self.shield_thresholds, &mut out);
+        }
+        if self.buffs {
+            out.push("buffs".into());
+        }
+        debug_assert_eq!(out.len(), channels(self));
+        out
+    }
+}
+
 fn categories(thresholds: &[f32]) -> usize {
     thresholds.len() + 1
 }

@@ -2,7 +2,7 @@
 
 use bevy::prelude::*;
 
-use super::driver::{Driver, ViewerSet};
+use super::driver::{Driving, ViewerSet};
 
 /// The help line the HUD shows.
 pub const HELP: &str = "Space pause/resume   N or Right: one agent step (paused)   Up/+ faster   Down/- slower (1x..16x, max)   R restart episode   H heat map   Q/Esc quit";
@@ -22,6 +22,15 @@ impl HeatMap {
             HeatMap::Screen => HeatMap::Screen2,
             HeatMap::Screen2 => HeatMap::Off,
             HeatMap::Off => HeatMap::Screen,
+        }
+    }
+
+    /// Which screen Q map is on: 0 screen, 1 screen2.
+    pub fn component(self) -> Option<usize> {
+        match self {
+            HeatMap::Screen => Some(0),
+            HeatMap::Screen2 => Some(1),
+            HeatMap::Off => None,
         }
     }
 
@@ -45,26 +54,26 @@ impl Plugin for ControlsPlugin {
 
 fn keyboard(
     keys: Option<Res<ButtonInput<KeyCode>>>,
-    mut driver: ResMut<Driver>,
+    mut driving: Driving,
     mut heat: ResMut<HeatMap>,
     mut exit: MessageWriter<AppExit>,
 ) {
     let Some(keys) = keys else { return };
     let pressed = |k: KeyCode| keys.just_pressed(k);
     if pressed(KeyCode::Space) {
-        driver.paused = !driver.paused;
+        driving.clock().toggle_pause();
     }
-    if (pressed(KeyCode::KeyN) || pressed(KeyCode::ArrowRight)) && driver.paused {
-        driver.play_step();
+    if (pressed(KeyCode::KeyN) || pressed(KeyCode::ArrowRight)) && driving.clock().paused() {
+        driving.play_step();
     }
     if pressed(KeyCode::ArrowUp) || pressed(KeyCode::Equal) || pressed(KeyCode::NumpadAdd) {
-        driver.speed = driver.speed.faster();
+        driving.clock().faster();
     }
     if pressed(KeyCode::ArrowDown) || pressed(KeyCode::Minus) || pressed(KeyCode::NumpadSubtract) {
-        driver.speed = driver.speed.slower();
+        driving.clock().slower();
     }
     if pressed(KeyCode::KeyR) {
-        driver.restart();
+        driving.restart();
     }
     if pressed(KeyCode::KeyH) {
         *heat = heat.next();

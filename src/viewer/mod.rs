@@ -3,24 +3,28 @@
 //! the battlefield.
 //!
 //! The viewer is a Bevy app of its own (rendering, input, text) that holds an
-//! [`Env`](crate::env::Env) as a resource: the simulation inside it is the very same one
-//! headless runs use (its own `World`, built from `SimulationPlugins`), stepped by
-//! [`driver::Driver`] and only read for display. One plugin per concern:
+//! [`Env`](crate::env::Env) in a resource: the simulation inside it is the very same one
+//! headless runs use (its own `World`, built from `SimulationPlugins`), stepped by the
+//! [`driver`] and only read for display. One plugin per concern:
 //!
-//! - [`driver`]: steps the environment and the player at the chosen speed, episodes one
+//! - [`driver`]: steps the environment and the [`Pilot`] at the chosen speed, episodes one
 //!   after another, score, recording, restart, hot reload of the scenario file.
 //! - [`controls`]: the keyboard.
 //! - [`battlefield`]: units, bars, rings, weapon fire, order targets, the Q heat map.
 //! - [`hud`]: scenario, episode, time, reward, score, messages, the help line.
 //! - [`panel`]: the network input channels and the Q values, as the agent receives them.
+//!
+//! The [`pilot`] is who plays the player's side (a scripted player, a model, a recording);
+//! the [`palette`] holds the colours the battlefield, the panel and the tests share.
 
-pub mod agent;
 pub mod battlefield;
 pub mod controls;
 pub mod driver;
 pub mod hud;
 pub mod layout;
+pub mod palette;
 pub mod panel;
+pub mod pilot;
 
 use std::sync::{Arc, Mutex};
 
@@ -29,8 +33,8 @@ use bevy::prelude::*;
 use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
 use bevy::window::{ExitCondition, WindowResolution};
 
-pub use agent::Agent;
-pub use driver::{Driver, DriverConfig, Speed};
+pub use driver::{Driver, DriverConfig, DriverMut, Speed};
+pub use pilot::Pilot;
 
 /// Every plugin of the viewer on top of Bevy's rendering ones.
 pub struct ViewerPlugins;
@@ -62,12 +66,12 @@ pub fn run_window(driver: Driver) -> anyhow::Result<()> {
             ..default()
         }),
     )
-    .insert_resource(ClearColor(battlefield::palette::BACKGROUND))
-    .insert_resource(driver)
-    .add_plugins(ViewerPlugins)
-    .add_systems(Startup, |mut commands: Commands| {
-        commands.spawn(Camera2d);
-    });
+    .insert_resource(ClearColor(palette::BACKGROUND));
+    driver.insert_into(app.world_mut());
+    app.add_plugins(ViewerPlugins)
+        .add_systems(Startup, |mut commands: Commands| {
+            commands.spawn(Camera2d);
+        });
     app.run();
     Ok(())
 }
@@ -93,9 +97,9 @@ impl Offscreen {
                 .disable::<bevy::winit::WinitPlugin>()
                 .disable::<bevy::log::LogPlugin>(),
         )
-        .insert_resource(ClearColor(battlefield::palette::BACKGROUND))
-        .insert_resource(driver)
-        .add_plugins(ViewerPlugins);
+        .insert_resource(ClearColor(palette::BACKGROUND));
+        driver.insert_into(app.world_mut());
+        app.add_plugins(ViewerPlugins);
         // Wait for the renderer (adapter and device creation run as tasks), then build.
         while app.plugins_state() == PluginsState::Adding {
             bevy::tasks::tick_global_task_pools_on_main_thread();
@@ -116,8 +120,9 @@ impl Offscreen {
         Self { app, target }
     }
 
-    pub fn driver(&mut self) -> Mut<'_, Driver> {
-        self.app.world_mut().resource_mut::<Driver>()
+    /// Steps the driver by hand (the app is not running) and reads what it shows.
+    pub fn driver(&mut self) -> DriverMut<'_> {
+        DriverMut::new(self.app.world_mut())
     }
 
     /// Renders the current state and returns the picture (`WIDTH` x `HEIGHT`).

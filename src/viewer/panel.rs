@@ -9,11 +9,11 @@ use bevy::prelude::*;
 use bevy::render::render_resource::{Extent3d, TextureDimension, TextureFormat};
 use bevy::sprite::Anchor;
 
-use super::battlefield::palette;
 use super::controls::HeatMap;
-use super::driver::{Driver, ViewerSet};
-use super::hud::text_font;
+use super::driver::{Shown, StepView, ViewerSet};
+use super::hud::label;
 use super::layout::{HEIGHT, PANEL_LEFT, PANEL_TOP, TILE, TILE_ROW, TILE_STEP};
+use super::palette;
 use crate::agent::action::{FUNCTION, SCREEN, SCREEN2};
 use crate::env::FunctionId;
 
@@ -51,18 +51,24 @@ fn blank() -> Image {
     picture(1, vec![30, 32, 36, 255])
 }
 
-fn picture(size: usize, rgba: Vec<u8>) -> Image {
-    let mut image = Image::new(
+/// A `size` x `size` sRGB image from its pixels, row by row.
+pub fn square_image(size: u32, rgba: Vec<u8>, usage: RenderAssetUsages) -> Image {
+    Image::new(
         Extent3d {
-            width: size as u32,
-            height: size as u32,
+            width: size,
+            height: size,
             depth_or_array_layers: 1,
         },
         TextureDimension::D2,
         rgba,
         TextureFormat::Rgba8UnormSrgb,
-        RenderAssetUsages::default(),
-    );
+        usage,
+    )
+}
+
+/// A small picture shown large: its pixels stay sharp squares.
+fn picture(size: usize, rgba: Vec<u8>) -> Image {
+    let mut image = square_image(size as u32, rgba, RenderAssetUsages::default());
     image.sampler = ImageSampler::nearest();
     image
 }
@@ -78,17 +84,11 @@ fn tile_top_left(row: usize, column: usize) -> Vec2 {
 fn spawn(mut commands: Commands, mut images: ResMut<Assets<Image>>) {
     let channels: Vec<Handle<Image>> = (0..TILES).map(|_| images.add(blank())).collect();
     let q = [images.add(blank()), images.add(blank())];
-    let label = |commands: &mut Commands, text: PanelText, at: Vec2, size: f32| {
-        commands.spawn((
-            text,
-            Text2d::new(""),
-            text_font(size),
-            TextColor(Color::srgb(0.85, 0.87, 0.9)),
-            Anchor::TOP_LEFT,
-            Transform::from_translation(at.extend(10.0)),
-        ));
+    let caption = |commands: &mut Commands, text: PanelText, at: Vec2, size: f32| {
+        let colour = Color::srgb(0.85, 0.87, 0.9);
+        commands.spawn((text, label("", size, colour, at.extend(10.0))));
     };
-    label(
+    caption(
         &mut commands,
         PanelText::Title,
         Vec2::new(PANEL_LEFT, HEIGHT / 2.0 - 8.0),
@@ -112,15 +112,15 @@ fn spawn(mut commands: Commands, mut images: ResMut<Assets<Image>>) {
         let at = tile_top_left(i / 4, i % 4);
         let id = tile(&mut commands, handle.clone(), at);
         commands.entity(id).insert(ChannelTile(i));
-        label(&mut commands, PanelText::Label(i), at, 13.0);
+        caption(&mut commands, PanelText::Label(i), at, 13.0);
     }
     for (i, handle) in q.iter().enumerate() {
         let at = tile_top_left(3, 2 + i);
         let id = tile(&mut commands, handle.clone(), at);
         commands.entity(id).insert(ChannelTile(TILES + i));
-        label(&mut commands, PanelText::QLabel(i), at, 13.0);
+        caption(&mut commands, PanelText::QLabel(i), at, 13.0);
     }
-    label(
+    caption(
         &mut commands,
         PanelText::Functions,
         tile_top_left(3, 0),
@@ -179,18 +179,18 @@ fn heat_picture(size: usize, q: &[f32]) -> Image {
 }
 
 fn update_images(
-    driver: Res<Driver>,
+    shown: Res<Shown>,
     panel: Option<Res<PanelImages>>,
     mut images: ResMut<Assets<Image>>,
     mut tiles: Query<(&ChannelTile, &mut Visibility)>,
     mut drawn: Local<u64>,
 ) {
     let Some(panel) = panel else { return };
-    if driver.view_generation == *drawn {
+    if shown.view_generation() == *drawn {
         return;
     }
-    *drawn = driver.view_generation;
-    let Some(view) = &driver.view else { return };
+    *drawn = shown.view_generation();
+    let Some(view) = shown.view() else { return };
     let size = view.observation.size;
     let cells = size * size;
     let shown = view.channel_names.len().min(TILES);
@@ -203,7 +203,7 @@ fn update_images(
             .collect();
         let _ = images.insert(handle, picture(size, rgba));
     }
-    if let Some(q) = &view.decision.q {
+    if let Some(q) = &view.choice.q {
         for (i, component) in [SCREEN, SCREEN2].into_iter().enumerate() {
             let _ = images.insert(&panel.q[i], heat_picture(size, &q[component]));
         }
@@ -212,7 +212,7 @@ fn update_images(
         let visible = if tile.0 < TILES {
             tile.0 < shown
         } else {
-            view.decision.q.is_some()
+            view.choice.q.is_some()
         };
         *visibility = if visible {
             Visibility::Inherited
@@ -222,12 +222,8 @@ fn update_images(
     }
 }
 
-fn update_text(
-    driver: Res<Driver>,
-    heat: Res<HeatMap>,
-    mut texts: Query<(&PanelText, &mut Text2d)>,
-) {
-    let view = driver.view.as_ref();
+fn update_text(shown: Res<Shown>, heat: Res<HeatMap>, mut texts: Query<(&PanelText, &mut Text2d)>) {
+    let view = shown.view();
     for (which, mut text) in &mut texts {
         let line = match (which, view) {
             (PanelText::Title, Some(v)) => format!(
@@ -240,7 +236,7 @@ fn update_text(
                 "The agent's observation appears with its first step".into()
             }
             (PanelText::Label(i), Some(v)) => v.channel_names.get(*i).cloned().unwrap_or_default(),
-            (PanelText::QLabel(i), Some(v)) if v.decision.q.is_some() => {
+            (PanelText::QLabel(i), Some(v)) if v.choice.q.is_some() => {
                 let on = matches!((*heat, i), (HeatMap::Screen, 0) | (HeatMap::Screen2, 1));
                 format!(
                     "Q {}{}",
@@ -257,8 +253,8 @@ fn update_text(
     }
 }
 
-fn functions_text(view: &super::driver::StepView) -> String {
-    let a = view.decision.action;
+fn functions_text(view: &StepView) -> String {
+    let a = view.choice.action;
     let mut out = String::new();
     let points: Vec<String> = a
         .points
@@ -267,7 +263,7 @@ fn functions_text(view: &super::driver::StepView) -> String {
         .map(|p| format!("({}, {})", p.x, p.y))
         .collect();
     out += &format!("action: {} {}\n", a.function.name(), points.join(" "));
-    match &view.decision.q {
+    match &view.choice.q {
         Some(q) => {
             out += "Q of each function:\n";
             for (i, f) in FunctionId::ALL.iter().enumerate() {

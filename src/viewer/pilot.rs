@@ -1,5 +1,5 @@
-//! Who plays in the viewer: a scripted player, a trained model (greedy, with its Q values
-//! kept for display), or a recording's actions.
+//! The pilot: who plays the player's side in the viewer: a scripted player, a trained
+//! model (greedy, with its Q values kept for display), or a recording's actions.
 
 use anyhow::Context;
 
@@ -10,7 +10,7 @@ use crate::env::{Action, Observation, SparseState};
 use crate::players::Player;
 use crate::scenario::Scenario;
 
-pub enum Agent {
+pub enum Pilot {
     Scripted(Box<dyn Player>),
     Model {
         name: String,
@@ -21,19 +21,19 @@ pub enum Agent {
     Replay(Vec<Vec<Action>>),
 }
 
-/// One decision, with what the model thought of it.
+/// The action chosen for one agent step, with what a model thought of the alternatives.
 #[derive(Debug, Clone)]
-pub struct Decision {
+pub struct Choice {
     pub action: Action,
     /// The network's Q values (function, screen, screen2) for the observation.
     pub q: Option<[Vec<f32>; COMPONENTS]>,
 }
 
-impl Agent {
+impl Pilot {
     pub fn model(name: String, model: Model, scenario: &Scenario) -> anyhow::Result<Self> {
         let adapted = model.adapt(scenario)?;
         let policy = model.policy(&adapted);
-        Ok(Agent::Model {
+        Ok(Pilot::Model {
             name,
             model: Box::new(model),
             policy,
@@ -42,17 +42,17 @@ impl Agent {
 
     pub fn name(&self) -> String {
         match self {
-            Agent::Scripted(p) => p.name().to_string(),
-            Agent::Model { name, .. } => name.clone(),
-            Agent::Replay(_) => "replay".to_string(),
+            Pilot::Scripted(p) => p.name().to_string(),
+            Pilot::Model { name, .. } => name.clone(),
+            Pilot::Replay(_) => "replay".to_string(),
         }
     }
 
-    /// The scenario as this agent plays it (a model at its network's screen size); a new
+    /// The scenario as this pilot plays it (a model at its network's screen size); a new
     /// scenario (hot reload) also rebuilds the model's policy for its features.
     pub fn adapt(&mut self, scenario: &Scenario) -> anyhow::Result<Scenario> {
         match self {
-            Agent::Model { model, policy, .. } => {
+            Pilot::Model { model, policy, .. } => {
                 let adapted = model.adapt(scenario)?;
                 *policy = model.policy(&adapted);
                 Ok(adapted)
@@ -68,13 +68,13 @@ impl Agent {
         obs: &Observation,
         episode: usize,
         step: usize,
-    ) -> anyhow::Result<Decision> {
+    ) -> anyhow::Result<Choice> {
         match self {
-            Agent::Scripted(player) => Ok(Decision {
+            Pilot::Scripted(player) => Ok(Choice {
                 action: player.act(obs),
                 q: None,
             }),
-            Agent::Model { policy, .. } => {
+            Pilot::Model { policy, .. } => {
                 let spec = &policy.input;
                 anyhow::ensure!(
                     obs.size == spec.size,
@@ -91,12 +91,12 @@ impl Agent {
                 let pixels = policy.rule.pixels;
                 let head = screen_head(greedy.action.function, policy.rule.heads) * pixels;
                 q[SCREEN] = q[SCREEN][head..head + pixels].to_vec();
-                Ok(Decision {
+                Ok(Choice {
                     action: greedy.action.to_action(spec.size),
                     q: Some(q),
                 })
             }
-            Agent::Replay(episodes) => {
+            Pilot::Replay(episodes) => {
                 let action = episodes
                     .get(episode)
                     .and_then(|e| e.get(step))
@@ -107,7 +107,7 @@ impl Agent {
                             episode + 1
                         )
                     })?;
-                Ok(Decision {
+                Ok(Choice {
                     action: *action,
                     q: None,
                 })
