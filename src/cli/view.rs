@@ -95,14 +95,14 @@ mod window {
     use skirmish::agent::Model;
     use skirmish::recording::{Recording, ScenarioSource};
     use skirmish::viewer::driver::ReplayInfo;
-    use skirmish::viewer::{Agent, Driver, DriverConfig};
+    use skirmish::viewer::{Driver, DriverConfig, Pilot};
 
     use super::{Context, ReplayArgs, WatchArgs};
 
     pub fn watch(args: WatchArgs, context: Context) -> anyhow::Result<()> {
         let unit_types = context.unit_types;
         let source = ScenarioSource::load(&args.scenario, &unit_types)?;
-        let agent = match (&args.model, args.player) {
+        let pilot = match (&args.model, args.player) {
             (Some(dir), _) => {
                 // bevy renders through wgpu 29 and burn's wgpu is 30: they cannot share the
                 // GPU, so the policy runs on burn's CPU backend.
@@ -115,13 +115,13 @@ mod window {
                     .map(|c| c.as_os_str().to_string_lossy().into_owned())
                     .collect();
                 let name = parts.into_iter().rev().collect::<Vec<_>>().join("/");
-                Agent::model(name, model, &source.scenario)?
+                Pilot::model(name, model, &source.scenario)?
             }
-            (None, Some(player)) => Agent::Scripted(player.player(args.seed)),
+            (None, Some(player)) => Pilot::Scripted(player.player(args.seed)),
             (None, None) => anyhow::bail!("give --player or --model"),
         };
         let hot_reload = source.file().is_some();
-        let mut config = DriverConfig::new(source, agent);
+        let mut config = DriverConfig::new(source, pilot);
         config.unit_types = unit_types;
         config.seed = args.seed;
         config.speed = args.speed;
@@ -164,7 +164,7 @@ mod window {
         );
         let mut source = ScenarioSource::load(&recording.scenario, &unit_types)?;
         source.scenario = verified.scenario.clone();
-        let mut config = DriverConfig::new(source, Agent::Replay(verified.actions));
+        let mut config = DriverConfig::new(source, Pilot::Replay(verified.actions));
         config.unit_types = unit_types;
         config.seed = recording.seed;
         config.speed = args.speed;

@@ -104,7 +104,7 @@ impl Observation {
     pub fn available_mask(&self) -> Vec<f32> {
         FunctionId::ALL
             .iter()
-            .map(|f| if self.is_available(*f) { 1.0 } else { 0.0 })
+            .map(|f| f32::from(self.is_available(*f)))
             .collect()
     }
 
@@ -248,7 +248,7 @@ impl Env {
                 StepType::Mid
             },
             reward,
-            discount: if outcome.is_some() { 0.0 } else { 1.0 },
+            discount: f32::from(outcome.is_none()),
             observation: self.observation.clone(),
             outcome,
         })
