@@ -12,7 +12,7 @@ pub trait Player: Send {
     fn act(&mut self, observation: &Observation) -> Action;
 }
 
-/// The scripted baselines (SPEC §5).
+/// The scripted baselines (docs/environment.md, "Players and the scripted baselines").
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, Hash, clap::ValueEnum, serde::Serialize, serde::Deserialize,
 )]

@@ -1,4 +1,4 @@
-//! The component-action dueling Q network (README, "The agent"): a shared
+//! The component-action dueling Q network (docs/agent.md, "The algorithm"): a shared
 //! convolutional trunk, a value branch, and one advantage branch per action component.
 
 use burn::module::Module;

@@ -1,4 +1,4 @@
-//! Experiments (SPEC §7): one declarative file of runs, curricula and evaluations, run
+//! Experiments (docs/experiments.md): one declarative file of runs, curricula and evaluations, run
 //! here (each job in a process of its own) or emitted as job lines for a cluster, and
 //! summed up in `report.md` with score matrices and training curves.
 //!
