@@ -8,9 +8,10 @@
 //! - [`players`]: the `Player` trait and the scripted baselines.
 //! - [`eval`]: score tables of players on scenarios.
 //! - [`experiment`]: experiment files, their jobs (here or on a cluster) and reports.
-//! - [`bench`]: simulation and environment benchmarks.
+//! - [`bench`]: benchmarks of the simulation, environment, training, memory and checkpoints.
 //! - [`fuzz`]: random and malformed actions with the invariants checked after every step.
 //! - [`recording`]: episode files that replay bit-exactly.
+//! - [`stable_hash`]: the hash of everything stored or compared across runs.
 //! - `viewer` (feature `viewer`): the windowed viewer (`watch`, `replay`).
 
 pub mod agent;

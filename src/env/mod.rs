@@ -1,6 +1,12 @@
 //! The PySC2-shaped environment over one simulation: feature-layer observations,
 //! function + screen-point actions, available-action masks, LTD2 reward, `TimeStep`s.
 //! Knows nothing of learning frameworks: tensors are plain `Vec<f32>`.
+//!
+//! - `screen`, `features`: the camera, rasterised feature layers, their channels;
+//! - `action`: PySC2's functions and screen points, validated;
+//! - `reward`: LTD2 and its variants;
+//! - `environment`: [`Env`], one simulation stepped as PySC2 steps;
+//! - `vec_env`: [`VecEnv`], environments stepped together on a thread pool.
 
 mod action;
 mod environment;

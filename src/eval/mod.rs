@@ -1,5 +1,6 @@
-//! Evaluation: players on scenarios, N episodes each, as a score table; [`compare`] sets
-//! it beside a reference table.
+//! Evaluation: players on scenarios, N episodes each, as a score table (recorded episode
+//! by episode when asked, `eval --record-dir`); [`compare`] sets it beside a reference
+//! table.
 
 pub mod compare;
 

@@ -1,4 +1,9 @@
 //! Asset files: unit types and scenarios, loaded and validated with precise errors.
+//!
+//! - `scenario`: the [`Scenario`] the simulator plays; `file`: its TOML form and the checks
+//!   that name file, line and field; `shipped`: the embedded scenarios, and how an argument
+//!   names one;
+//! - `unit_types`: [`UnitTypes`], SC2's unit statistics; `source`: error positions.
 
 mod file;
 mod scenario;

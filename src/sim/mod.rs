@@ -1,5 +1,16 @@
 //! The combat simulator: Bevy plugins, one per concern, run one game loop per pass of the
-//! [`GameLoop`] schedule, in the explicit order of [`GameLoopSet`]. Knows nothing of learning.
+//! [`GameLoop`] schedule, in the explicit order of [`GameLoopSet`]; the [`EpisodeStart`]
+//! schedule sets up each episode. Knows nothing of learning.
+//!
+//! - `episode`, [`spawn`]: the armies' layouts and spawning, the clock, win / draw / loss
+//!   (`outcome`: [`Outcome`], [`OutcomeCounts`]); `components`: what a unit is made of;
+//! - `orders`: SC2's order rules (group orders, scan range, call for help, leash);
+//! - `movement`, `physics`: steering, and rapier's discs on a plane;
+//! - `combat`, `regeneration`: weapons, damage, armour and bonuses; shields and health
+//!   coming back;
+//! - `opponent`: SC2's built-in opponent;
+//! - `simulation`: [`Simulation`], the headless handle the other layers drive;
+//! - `idle`: episodes with idle player units ([`play_idle`], what `simulate` prints).
 
 mod combat;
 mod components;

@@ -13,6 +13,7 @@
 //!
 //! One order given to several units is a group order (see [`group_goals`]).
 
+use bevy::ecs::query::QueryData;
 use bevy::prelude::*;
 
 use super::combat::HitLog;
@@ -100,22 +101,25 @@ struct HelpCall {
     attacker: Entity,
 }
 
-type OrdersQuery<'a> = (
-    Entity,
-    &'a Side,
-    &'a Transform,
-    &'a Radius,
-    &'a Weapon,
-    &'a Awareness,
-    &'a mut Order,
-    &'a mut Target,
-    &'a mut Home,
-    &'a mut Settled,
-    &'a mut LastHelpCall,
-);
+/// What the order rules read and write of each unit.
+#[derive(QueryData)]
+#[query_data(mutable)]
+struct OrdersUnit {
+    entity: Entity,
+    side: &'static Side,
+    transform: &'static Transform,
+    radius: &'static Radius,
+    weapon: &'static Weapon,
+    awareness: &'static Awareness,
+    order: &'static mut Order,
+    target: &'static mut Target,
+    home: &'static mut Home,
+    settled: &'static mut Settled,
+    last_call: &'static mut LastHelpCall,
+}
 
 fn resolve_orders(
-    mut units: Query<OrdersQuery>,
+    mut units: Query<OrdersUnit>,
     mut hits: ResMut<HitLog>,
     scenario: Res<ActiveScenario>,
     episode: Res<EpisodeState>,
@@ -126,34 +130,19 @@ fn resolve_orders(
     let mechanics = scenario.0.mechanics;
     let now = episode.game_loop;
     seen.clear();
-    seen.extend(units.iter().map(
-        |(
-            entity,
-            side,
-            transform,
-            radius,
-            weapon,
-            awareness,
-            order,
-            target,
-            _,
-            settled,
-            last_call,
-        )| {
-            Seen {
-                entity,
-                side: *side,
-                position: transform.translation.truncate(),
-                radius: radius.0,
-                armed: weapon.damage > 0.0,
-                settled: settled
-                    .0
-                    .filter(|_| *order == Order::Idle && target.0.is_none()),
-                last_help_call: last_call.0,
-                help_interval: awareness.help_interval_loops,
-            }
-        },
-    ));
+    seen.extend(units.iter().map(|u| Seen {
+        entity: u.entity,
+        side: *u.side,
+        position: u.transform.translation.truncate(),
+        radius: u.radius.0,
+        armed: u.weapon.damage > 0.0,
+        settled: u
+            .settled
+            .0
+            .filter(|_| *u.order == Order::Idle && u.target.0.is_none()),
+        last_help_call: u.last_call.0,
+        help_interval: u.awareness.help_interval_loops,
+    }));
     entities.rebuild(seen.iter().map(|s| s.entity));
     let find = |e: Entity| entities.get(e).map(|i| seen[i]);
     let enemy_of = |side: Side, e: Entity| find(e).filter(|a| a.side != side);
@@ -180,7 +169,7 @@ fn resolve_orders(
         }
     }
 
-    for (
+    for OrdersUnitItem {
         entity,
         side,
         transform,
@@ -192,7 +181,7 @@ fn resolve_orders(
         mut home,
         mut settled,
         mut last_call,
-    ) in &mut units
+    } in &mut units
     {
         let me = find(entity).expect("every unit was seen");
         let position = transform.translation.truncate();
