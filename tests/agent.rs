@@ -1,21 +1,23 @@
-//! The learning agent: replay, losses, acting, network, checkpoints, devices, learning.
+//! The learning agent's behaviour through its public API: learning steps, target copies
+//! and checkpoints, devices that agree, bandits learned or not, training runs. Unit tests
+//! of its parts (replay, losses, greedy rule, network, n-step returns, config overrides)
+//! are next to the code in `src/agent`.
 
 mod common;
 
 use std::sync::Arc;
 
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::Device;
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 
-use skirmish::agent::action::{ComponentAction, masked_argmax};
-use skirmish::agent::batch::state_batch;
-use skirmish::agent::config::{LossFormula, ScreenHeads, Selection, TrainConfig};
-use skirmish::agent::greedy::{GreedyRule, QRow, best_index, first_of_ties};
-use skirmish::agent::learner::{Learner, LossInputs, component_loss};
-use skirmish::agent::network::{QNetwork, scale_gradient};
-use skirmish::agent::policy::{InputSpec, Policy, random_action};
-use skirmish::agent::replay::{NStepBuffer, PriorityConfig, ReplayMemory, SumTree, Transition};
+use skirmish::agent::action::ComponentAction;
+use skirmish::agent::config::{ScreenHeads, Selection, TrainConfig};
+use skirmish::agent::greedy::GreedyRule;
+use skirmish::agent::learner::Learner;
+use skirmish::agent::network::QNetwork;
+use skirmish::agent::policy::{InputSpec, Policy};
+use skirmish::agent::replay::Transition;
 use skirmish::agent::run::{self, Model};
 use skirmish::agent::{TrainOptions, Trainer};
 use skirmish::env::{Env, SparseState};
@@ -32,246 +34,6 @@ fn serial() -> std::sync::MutexGuard<'static, ()> {
 
 fn close(a: f32, b: f32, tolerance: f32) -> bool {
     (a - b).abs() <= tolerance * (1.0 + b.abs())
-}
-
-fn tensor2(rows: &[[f32; 3]], device: &Device) -> Tensor<2> {
-    let flat: Vec<f32> = rows.iter().flatten().copied().collect();
-    Tensor::from_data(TensorData::new(flat, [rows.len(), 3]), device)
-}
-
-fn tensor1(values: &[f32], device: &Device) -> Tensor<1> {
-    Tensor::from_data(TensorData::new(values.to_vec(), [values.len()]), device)
-}
-
-fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
-    t.into_data().try_to_vec::<f32>().unwrap()
-}
-
-#[test]
-fn sum_tree_sums_updates_and_finds() {
-    let _turn = serial();
-    let mut tree = SumTree::new(5);
-    for (i, p) in [1.0, 2.0, 3.0, 4.0, 0.0].into_iter().enumerate() {
-        tree.set(i, p);
-    }
-    assert_eq!(tree.total(), 10.0);
-    assert_eq!(tree.find(0.5), 0);
-    assert_eq!(tree.find(1.0), 1);
-    assert_eq!(tree.find(2.999), 1);
-    assert_eq!(tree.find(3.0), 2);
-    assert_eq!(tree.find(9.999), 3);
-    tree.set(1, 0.5);
-    assert_eq!(tree.total(), 8.5);
-    assert_eq!(tree.get(1), 0.5);
-    assert_eq!(tree.find(1.2), 1);
-    assert_eq!(tree.find(1.6), 2);
-}
-
-fn transition(state: &Arc<SparseState>, reward: f32) -> Transition {
-    Transition {
-        state: state.clone(),
-        action: ComponentAction {
-            function: 0,
-            screen: 0,
-            screen2: 0,
-        },
-        reward,
-        next_state: state.clone(),
-        next_available: 1,
-        terminal: false,
-    }
-}
-
-fn empty_state() -> Arc<SparseState> {
-    Arc::new(SparseState {
-        size: 4,
-        cells: Box::new([]),
-        codes: Box::new([]),
-    })
-}
-
-#[test]
-fn prioritized_sampling_is_proportional_to_priority_alpha() {
-    let _turn = serial();
-    let config = PriorityConfig {
-        alpha: 0.6,
-        beta_start: 0.4,
-        epsilon: 0.0,
-    };
-    let mut memory = ReplayMemory::new(4, Some(config));
-    let state = empty_state();
-    for _ in 0..4 {
-        memory.push(transition(&state, 0.0));
-    }
-    let td = [1.0f32, 2.0, 4.0, 8.0];
-    memory.update_priorities(&[0, 1, 2, 3], &td);
-    let mass: Vec<f64> = td.iter().map(|&e| (e as f64).powf(0.6)).collect();
-    let total: f64 = mass.iter().sum();
-    let mut rng = Pcg64Mcg::seed_from_u64(3);
-    let mut counts = [0u32; 4];
-    let draws = 100_000;
-    for _ in 0..draws / 32 {
-        for i in memory.sample(32, 0.4, &mut rng).indices {
-            counts[i] += 1;
-        }
-    }
-    let n: u32 = counts.iter().sum();
-    for i in 0..4 {
-        let expected = mass[i] / total;
-        let seen = counts[i] as f64 / n as f64;
-        assert!(
-            (seen - expected).abs() < 0.01,
-            "index {i}: drawn {seen:.4}, expected {expected:.4}"
-        );
-        assert!((memory.probability(i) - expected).abs() < 1e-9);
-    }
-}
-
-#[test]
-fn batches_are_stratified_and_weights_normalised() {
-    let _turn = serial();
-    let mut memory = ReplayMemory::new(8, Some(PriorityConfig::default()));
-    let state = empty_state();
-    for _ in 0..8 {
-        memory.push(transition(&state, 0.0));
-    }
-    // Equal priorities: stratified sampling of 8 from 8 takes each index exactly once.
-    let mut rng = Pcg64Mcg::seed_from_u64(1);
-    let mut indices = memory.sample(8, 0.4, &mut rng).indices;
-    indices.sort();
-    assert_eq!(indices, (0..8).collect::<Vec<_>>());
-
-    memory.update_priorities(
-        &[0, 1, 2, 3, 4, 5, 6, 7],
-        &[1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 9.0],
-    );
-    let beta = 0.5;
-    let sample = memory.sample(8, beta, &mut rng);
-    let raw = |i: usize| (8.0 * memory.probability(i)).powf(-beta);
-    let max = sample.indices.iter().map(|&i| raw(i)).fold(0.0, f64::max);
-    for (&i, &w) in sample.indices.iter().zip(&sample.weights) {
-        assert!(close(w, (raw(i) / max) as f32, 1e-5), "weight of {i}");
-    }
-    assert!(sample.weights.iter().any(|&w| w == 1.0));
-    assert!(sample.weights.iter().all(|&w| w > 0.0 && w <= 1.0));
-}
-
-#[test]
-fn new_transitions_get_the_maximum_priority() {
-    let _turn = serial();
-    let mut memory = ReplayMemory::new(3, Some(PriorityConfig::default()));
-    let state = empty_state();
-    memory.push(transition(&state, 0.0));
-    memory.push(transition(&state, 0.0));
-    memory.update_priorities(&[0, 1], &[5.0, 0.1]);
-    memory.push(transition(&state, 0.0));
-    assert!(close(
-        memory.probability(2) as f32,
-        memory.probability(0) as f32,
-        1e-6
-    ));
-    // Full: the oldest slot is overwritten.
-    memory.push(transition(&state, 7.0));
-    assert_eq!(memory.len(), 3);
-    assert_eq!(memory.get(0).reward, 7.0);
-}
-
-/// Two transitions: a select_rect (all three components used) that is not terminal, and
-/// an attack (function + screen) that is terminal. Next actions: attack, then no_op.
-fn loss_case(device: &Device) -> LossInputs {
-    LossInputs {
-        taken_q: tensor2(&[[1.0, 2.0, 3.0], [0.5, 4.0, 9.0]], device),
-        next_q: tensor2(&[[2.0, 4.0, 100.0], [7.0, 7.0, 7.0]], device),
-        taken_mask: tensor2(&[[1.0, 1.0, 1.0], [1.0, 1.0, 0.0]], device),
-        next_mask: tensor2(&[[1.0, 1.0, 0.0], [1.0, 0.0, 0.0]], device),
-        reward: tensor1(&[1.0, 2.0], device),
-        terminal: tensor1(&[0.0, 1.0], device),
-        weight: tensor1(&[0.5, 1.0], device),
-    }
-}
-
-fn huber(x: f32) -> f32 {
-    if x.abs() <= 1.0 {
-        0.5 * x * x
-    } else {
-        x.abs() - 0.5
-    }
-}
-
-#[test]
-fn loss_formulas_match_hand_computed_values() {
-    let _turn = serial();
-    let device = Device::flex();
-    let gamma = 0.5;
-    // Transition 0: y = 1 + 0.5 * (2 + 4) / 2 = 2.5; transition 1 (terminal): y = 2.
-    let cases = [
-        (
-            // Residuals 0: (2.5 - 1, 2.5 - 2, 2.5 - 3) at w 0.5; 1: (2 - 0.5, 2 - 4) at w 1,
-            // screen2 unused. Each component: the mean of w Huber over the transitions
-            // that use it (function and screen: both; screen2: transition 0 alone).
-            LossFormula::AvgYComparedToComponents,
-            (0.5 * huber(1.5) + huber(1.5)) / 2.0
-                + (0.5 * huber(0.5) + huber(-2.0)) / 2.0
-                + 0.5 * huber(-0.5),
-            vec![(1.5 + 0.5 + 0.5) / 3.0, (1.5 + 2.0) / 2.0],
-        ),
-        (
-            // 0: mean Q = 2, residual 0.5 at w 0.5; 1: mean Q over used = 2.25, -0.25.
-            LossFormula::AvgYComparedToAvgPrediction,
-            (0.5 * huber(0.5) + huber(-0.25)) / 2.0,
-            vec![(1.5 + 0.5 + 0.5) / 3.0, (1.5 + 2.0) / 2.0],
-        ),
-        (
-            // 0: y_d = 1 + 0.5 q'_d = (2, 3, 51); 1: y_d = 2 (terminal).
-            LossFormula::PairwiseComponentComparison,
-            (0.5 * huber(1.0) + huber(1.5)) / 2.0
-                + (0.5 * huber(1.0) + huber(-2.0)) / 2.0
-                + 0.5 * huber(48.0),
-            vec![(1.0 + 1.0 + 48.0) / 3.0, (1.5 + 2.0) / 2.0],
-        ),
-    ];
-    for (formula, expected_loss, expected_td) in cases {
-        let (loss, td) = component_loss(formula, loss_case(&device), gamma, 1.0);
-        let loss = values(loss)[0];
-        assert!(
-            close(loss, expected_loss, 1e-5),
-            "{}: loss {loss} vs {expected_loss}",
-            formula.name()
-        );
-        for (a, b) in values(td).iter().zip(&expected_td) {
-            assert!(close(*a, *b, 1e-5), "{}: td {a} vs {b}", formula.name());
-        }
-    }
-}
-
-#[test]
-fn masked_argmax_never_picks_an_unavailable_function() {
-    let _turn = serial();
-    let q = [5.0, 1.0, 9.0, 2.0, 2.0];
-    assert_eq!(masked_argmax(&q, 0b11111), 2);
-    assert_eq!(masked_argmax(&q, 0b00011), 0);
-    assert_eq!(masked_argmax(&q, 0b11010), 3, "ties go to the first index");
-    let mut rng = Pcg64Mcg::seed_from_u64(0);
-    for bits in 1u8..32 {
-        let q: Vec<f32> = (0..5)
-            .map(|i| ((i * 7 + bits as usize) % 5) as f32)
-            .collect();
-        assert!(bits & (1 << masked_argmax(&q, bits)) != 0);
-        let random = random_action(bits, 8, &mut rng);
-        assert!(bits & (1 << random.function) != 0);
-        assert!(random.screen < 64 && random.screen2 < 64);
-    }
-}
-
-#[test]
-fn gradient_scaling_passes_values_and_scales_gradients() {
-    let _turn = serial();
-    let device = Device::flex().autodiff();
-    let x = Tensor::<1>::from_floats([1.0, -2.0, 3.0], &device).require_grad();
-    let y = scale_gradient(x.clone(), 0.25);
-    assert_eq!(values(y.clone().inner()), vec![1.0, -2.0, 3.0]);
-    let grads = (y * 2.0).sum().backward();
-    assert_eq!(values(x.grad(&grads).unwrap()), vec![0.5, 0.5, 0.5]);
 }
 
 /// The reference's greedy rule (function head, one shared screen head), one network.
@@ -306,37 +68,6 @@ fn observed_states(input: &InputSpec, count: usize) -> Vec<SparseState> {
             state
         })
         .collect()
-}
-
-#[test]
-fn dueling_heads_have_the_component_shapes() {
-    let _turn = serial();
-    let scenario = common::scenario("4m");
-    let input = tiny_input(&scenario);
-    let device = Device::flex();
-    let shared = TrainConfig::tiny().network;
-    let network = QNetwork::new(&shared, input.channels, &device, 0);
-    let states = observed_states(&input, 3);
-    let q = network.forward(state_batch(states.iter(), &input, &device));
-    let pixels = input.size * input.size;
-    assert_eq!(q.components[0].dims(), [3, 5]);
-    assert_eq!(q.components[1].dims(), [3, pixels]);
-    assert_eq!(q.components[2].dims(), [3, pixels]);
-    let per_function = TrainConfig::tiny().with_options(true).network;
-    let network = QNetwork::new(&per_function, input.channels, &device, 0);
-    let q = network.forward(state_batch(states.iter(), &input, &device));
-    assert_eq!(
-        q.components[1].dims(),
-        [3, 3 * pixels],
-        "select_rect, attack, move"
-    );
-    // Each head is its own dueling combination: its advantages average to V.
-    let screen = values(q.components[1].clone());
-    let head_means: Vec<f32> = screen[..3 * pixels]
-        .chunks(pixels)
-        .map(|h| h.iter().sum::<f32>() / pixels as f32)
-        .collect();
-    assert!(close(head_means[0], head_means[1], 1e-4) && close(head_means[1], head_means[2], 1e-4));
 }
 
 #[test]
@@ -451,37 +182,6 @@ fn sparse_state_round_trips_and_gives_the_same_tensor() {
         sparse.bytes(),
         compact.codes.len()
     );
-}
-
-#[test]
-fn config_files_override_presets_and_locate_errors() {
-    let _turn = serial();
-    let base = TrainConfig::cpu();
-    let config = TrainConfig::from_toml(
-        &base,
-        "envs = 4\n[learning]\nloss = \"pairwise_component_comparison\"\nbatch_size = 16\n",
-        "run.toml",
-    )
-    .unwrap();
-    assert_eq!(config.envs, 4);
-    assert_eq!(config.learning.batch_size, 16);
-    assert_eq!(
-        config.learning.loss,
-        LossFormula::PairwiseComponentComparison
-    );
-    assert_eq!(config.network, base.network);
-
-    let error = TrainConfig::from_toml(&base, "[learning]\n\nbatch_size = \"big\"\n", "run.toml")
-        .unwrap_err();
-    assert_eq!(
-        (error.file.as_str(), error.line, error.field.as_str()),
-        ("run.toml", 3, "learning.batch_size")
-    );
-    let error = TrainConfig::from_toml(&base, "[replay]\nsize = 3\n", "run.toml").unwrap_err();
-    assert_eq!((error.line, error.field.as_str()), (2, "replay.size"));
-    assert!(error.message.contains("unknown"), "{error}");
-    let error = TrainConfig::from_toml(&base, "[network]\npool = 0\n", "run.toml").unwrap_err();
-    assert_eq!((error.line, error.field.as_str()), (2, "network.pool"));
 }
 
 #[test]
@@ -611,121 +311,6 @@ fn the_reference_rule_prefers_selecting_in_the_bandit_the_no_op_fixed_point() {
     // attacks where it pays. This is the failure the options above exist for.
     for action in contextual_bandit(&TrainConfig::tiny()) {
         assert_eq!(action.function, 2, "select_army: {action:?}");
-    }
-}
-
-fn q_row(function: [f32; 5], screen: Vec<f32>, screen2: Vec<f32>) -> QRow {
-    [function.to_vec(), screen, screen2]
-}
-
-#[test]
-fn joint_selection_scores_each_function_by_its_components_valued_by_the_evaluator() {
-    let _turn = serial();
-    let pixels = 4;
-    let rule = |selection, heads| GreedyRule {
-        selection,
-        heads,
-        pixels,
-    };
-    // Chooser: no_op 1.0 tops the function head; attack's best pixel is 2 (value 3.0).
-    let chooser = q_row(
-        [1.0, 0.0, 0.5, 0.4, 0.0],
-        vec![0.0, 0.0, 3.0, 0.0],
-        vec![0.0; 4],
-    );
-    let reference = rule(Selection::FunctionHead, ScreenHeads::Shared);
-    let greedy = reference.choose(&chooser, &chooser, 0b11111, first_of_ties());
-    assert_eq!(greedy.action.function, 0, "the function head alone: no_op");
-    // Joint, one network: attack = (0.4 + 3.0) / 2 = 1.7 beats no_op 1.0 and
-    // select_rect (0 + 3 + 0) / 3 = 1.
-    let joint = rule(Selection::Joint, ScreenHeads::Shared);
-    let greedy = joint.choose(&chooser, &chooser, 0b11111, first_of_ties());
-    assert_eq!((greedy.action.function, greedy.action.screen), (3, 2));
-    assert!(close(greedy.scores[3], 1.7, 1e-6) && close(greedy.scores[1], 1.0, 1e-6));
-    assert_eq!(greedy.values, [0.4, 3.0, 0.0]);
-    // The evaluator values the chooser's pixel: an overestimated pixel does not win.
-    let evaluator = q_row(
-        [1.0, 0.0, 0.5, 0.4, 0.0],
-        vec![0.0, 0.0, 0.2, 0.0],
-        vec![0.0; 4],
-    );
-    let greedy = joint.choose(&chooser, &evaluator, 0b11111, first_of_ties());
-    assert_eq!(greedy.action.function, 0, "(0.4 + 0.2) / 2 < 1");
-    // Unavailable functions are never chosen, whatever their score.
-    let greedy = joint.choose(&chooser, &chooser, 0b00100, first_of_ties());
-    assert_eq!(greedy.action.function, 2);
-    // Per-function heads: attack reads head 1, move head 2, select_rect head 0.
-    let per_function = rule(Selection::Joint, ScreenHeads::PerFunction);
-    let mut screen = vec![0.0; 3 * pixels];
-    screen[pixels + 1] = 2.0; // attack's best: pixel 1
-    screen[2 * pixels + 3] = 5.0; // move's best: pixel 3
-    let q = q_row([0.0; 5], screen, vec![0.0; 4]);
-    let greedy = per_function.choose(&q, &q, 0b11111, first_of_ties());
-    assert_eq!((greedy.action.function, greedy.action.screen), (4, 3));
-    let greedy = per_function.choose(&q, &q, 0b01001, first_of_ties());
-    assert_eq!((greedy.action.function, greedy.action.screen), (3, 1));
-}
-
-#[test]
-fn exact_ties_go_to_the_first_index_or_spread_evenly_at_random() {
-    let _turn = serial();
-    let values = [1.0, 3.0, 0.0, 3.0, 3.0];
-    assert_eq!(best_index(&values, |_| true, first_of_ties()), 1);
-    assert_eq!(best_index(&values, |i| i != 1, first_of_ties()), 3);
-    let mut rng = Pcg64Mcg::seed_from_u64(4);
-    let mut counts = [0u32; 5];
-    for _ in 0..3000 {
-        counts[best_index(&values, |_| true, Some(&mut rng))] += 1;
-    }
-    assert_eq!(counts[0] + counts[2], 0);
-    for i in [1, 3, 4] {
-        assert!((900..1100).contains(&counts[i]), "{counts:?}");
-    }
-}
-
-#[test]
-fn n_step_returns_sum_discounted_rewards_and_flush_at_the_end() {
-    let _turn = serial();
-    let states: Vec<Arc<SparseState>> = (0..6).map(|_| empty_state()).collect();
-    let action = ComponentAction {
-        function: 0,
-        screen: 0,
-        screen2: 0,
-    };
-    let mut buffer = NStepBuffer::new(3, 0.5);
-    let mut stored = Vec::new();
-    for t in 0..5 {
-        let terminal = t == 4;
-        stored.extend(buffer.push(
-            states[t].clone(),
-            action,
-            (t + 1) as f32,
-            &states[t + 1],
-            0b1,
-            terminal,
-        ));
-        if t < 2 {
-            assert!(stored.is_empty(), "no transition before 3 rewards");
-        }
-    }
-    // Rewards 1..=5, episode ends after the fifth step.
-    let expected = [
-        (1.0 + 0.5 * 2.0 + 0.25 * 3.0, 3, false),
-        (2.0 + 0.5 * 3.0 + 0.25 * 4.0, 4, false),
-        (3.0 + 0.5 * 4.0 + 0.25 * 5.0, 5, true),
-        (4.0 + 0.5 * 5.0, 5, true),
-        (5.0, 5, true),
-    ];
-    assert_eq!(stored.len(), expected.len());
-    for (i, (t, (reward, next, terminal))) in stored.iter().zip(expected).enumerate() {
-        assert!(Arc::ptr_eq(&t.state, &states[i]));
-        assert!(Arc::ptr_eq(&t.next_state, &states[next]), "transition {i}");
-        assert!(
-            close(t.reward, reward, 1e-6),
-            "transition {i}: {}",
-            t.reward
-        );
-        assert_eq!(t.terminal, terminal);
     }
 }
 

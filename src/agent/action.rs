@@ -128,3 +128,22 @@ pub fn argmax(values: &[f32]) -> usize {
     }
     best
 }
+
+#[cfg(test)]
+mod tests {
+    use super::masked_argmax;
+
+    #[test]
+    fn masked_argmax_never_picks_an_unavailable_function() {
+        let q = [5.0, 1.0, 9.0, 2.0, 2.0];
+        assert_eq!(masked_argmax(&q, 0b11111), 2);
+        assert_eq!(masked_argmax(&q, 0b00011), 0);
+        assert_eq!(masked_argmax(&q, 0b11010), 3, "ties go to the first index");
+        for bits in 1u8..32 {
+            let q: Vec<f32> = (0..5)
+                .map(|i| ((i * 7 + bits as usize) % 5) as f32)
+                .collect();
+            assert!(bits & (1 << masked_argmax(&q, bits)) != 0);
+        }
+    }
+}

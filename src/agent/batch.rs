@@ -7,7 +7,7 @@ use super::policy::InputSpec;
 use crate::env::SparseState;
 
 /// Feature tensors of sparse states, `[B, C, S, S]`.
-pub fn state_batch<'a>(
+pub(crate) fn state_batch<'a>(
     states: impl ExactSizeIterator<Item = &'a SparseState>,
     input: &InputSpec,
     device: &Device,
@@ -22,27 +22,27 @@ pub fn state_batch<'a>(
 }
 
 /// `[B, 1]` integer indices.
-pub fn index_column(values: impl Iterator<Item = usize>, device: &Device) -> Tensor<2, Int> {
+pub(crate) fn index_column(values: impl Iterator<Item = usize>, device: &Device) -> Tensor<2, Int> {
     let values: Vec<i64> = values.map(|v| v as i64).collect();
     let n = values.len();
     Tensor::from_data(TensorData::new(values, [n, 1]), device)
 }
 
 /// `[B]`
-pub fn vector(values: impl Iterator<Item = f32>, device: &Device) -> Tensor<1> {
+pub(crate) fn vector(values: impl Iterator<Item = f32>, device: &Device) -> Tensor<1> {
     let values: Vec<f32> = values.collect();
     let n = values.len();
     Tensor::from_data(TensorData::new(values, [n]), device)
 }
 
 /// `[B, COMPONENTS]`, one row per item.
-pub fn rows(values: impl Iterator<Item = [f32; COMPONENTS]>, device: &Device) -> Tensor<2> {
+pub(crate) fn rows(values: impl Iterator<Item = [f32; COMPONENTS]>, device: &Device) -> Tensor<2> {
     let values: Vec<f32> = values.flatten().collect();
     let n = values.len() / COMPONENTS;
     Tensor::from_data(TensorData::new(values, [n, COMPONENTS]), device)
 }
 
 /// m_d of each function: 1.0 for the components it uses.
-pub fn component_mask(function: u8) -> [f32; COMPONENTS] {
+pub(crate) fn component_mask(function: u8) -> [f32; COMPONENTS] {
     used_components(function).map(f32::from)
 }

@@ -38,13 +38,13 @@ pub struct Greedy {
 }
 
 /// For `ties` arguments: exact ties go to the first index.
-pub fn first_of_ties() -> Option<&'static mut rand_pcg::Pcg64Mcg> {
+pub(crate) fn first_of_ties() -> Option<&'static mut rand_pcg::Pcg64Mcg> {
     None
 }
 
 /// Index of the largest value; exact ties go to the first index, or to a uniformly
 /// random one of them when `ties` is given.
-pub fn best_index(
+fn best_index(
     values: &[f32],
     allowed: impl Fn(usize) -> bool,
     ties: Option<&mut impl Rng>,
@@ -130,6 +130,82 @@ impl GreedyRule {
             action,
             values,
             scores,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::SeedableRng;
+    use rand_pcg::Pcg64Mcg;
+
+    use super::*;
+    use crate::agent::test_support::close;
+
+    fn q_row(function: [f32; 5], screen: Vec<f32>, screen2: Vec<f32>) -> QRow {
+        [function.to_vec(), screen, screen2]
+    }
+
+    #[test]
+    fn joint_selection_scores_each_function_by_its_components_valued_by_the_evaluator() {
+        let pixels = 4;
+        let rule = |selection, heads| GreedyRule {
+            selection,
+            heads,
+            pixels,
+        };
+        // Chooser: no_op 1.0 tops the function head; attack's best pixel is 2 (value 3.0).
+        let chooser = q_row(
+            [1.0, 0.0, 0.5, 0.4, 0.0],
+            vec![0.0, 0.0, 3.0, 0.0],
+            vec![0.0; 4],
+        );
+        let reference = rule(Selection::FunctionHead, ScreenHeads::Shared);
+        let greedy = reference.choose(&chooser, &chooser, 0b11111, first_of_ties());
+        assert_eq!(greedy.action.function, 0, "the function head alone: no_op");
+        // Joint, one network: attack = (0.4 + 3.0) / 2 = 1.7 beats no_op 1.0 and
+        // select_rect (0 + 3 + 0) / 3 = 1.
+        let joint = rule(Selection::Joint, ScreenHeads::Shared);
+        let greedy = joint.choose(&chooser, &chooser, 0b11111, first_of_ties());
+        assert_eq!((greedy.action.function, greedy.action.screen), (3, 2));
+        assert!(close(greedy.scores[3], 1.7, 1e-6) && close(greedy.scores[1], 1.0, 1e-6));
+        assert_eq!(greedy.values, [0.4, 3.0, 0.0]);
+        // The evaluator values the chooser's pixel: an overestimated pixel does not win.
+        let evaluator = q_row(
+            [1.0, 0.0, 0.5, 0.4, 0.0],
+            vec![0.0, 0.0, 0.2, 0.0],
+            vec![0.0; 4],
+        );
+        let greedy = joint.choose(&chooser, &evaluator, 0b11111, first_of_ties());
+        assert_eq!(greedy.action.function, 0, "(0.4 + 0.2) / 2 < 1");
+        // Unavailable functions are never chosen, whatever their score.
+        let greedy = joint.choose(&chooser, &chooser, 0b00100, first_of_ties());
+        assert_eq!(greedy.action.function, 2);
+        // Per-function heads: attack reads head 1, move head 2, select_rect head 0.
+        let per_function = rule(Selection::Joint, ScreenHeads::PerFunction);
+        let mut screen = vec![0.0; 3 * pixels];
+        screen[pixels + 1] = 2.0; // attack's best: pixel 1
+        screen[2 * pixels + 3] = 5.0; // move's best: pixel 3
+        let q = q_row([0.0; 5], screen, vec![0.0; 4]);
+        let greedy = per_function.choose(&q, &q, 0b11111, first_of_ties());
+        assert_eq!((greedy.action.function, greedy.action.screen), (4, 3));
+        let greedy = per_function.choose(&q, &q, 0b01001, first_of_ties());
+        assert_eq!((greedy.action.function, greedy.action.screen), (3, 1));
+    }
+
+    #[test]
+    fn exact_ties_go_to_the_first_index_or_spread_evenly_at_random() {
+        let values = [1.0, 3.0, 0.0, 3.0, 3.0];
+        assert_eq!(best_index(&values, |_| true, first_of_ties()), 1);
+        assert_eq!(best_index(&values, |i| i != 1, first_of_ties()), 3);
+        let mut rng = Pcg64Mcg::seed_from_u64(4);
+        let mut counts = [0u32; 5];
+        for _ in 0..3000 {
+            counts[best_index(&values, |_| true, Some(&mut rng))] += 1;
+        }
+        assert_eq!(counts[0] + counts[2], 0);
+        for i in [1, 3, 4] {
+            assert!((900..1100).contains(&counts[i]), "{counts:?}");
         }
     }
 }

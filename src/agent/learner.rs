@@ -16,21 +16,21 @@ use super::policy::InputSpec;
 use super::replay::Transition;
 
 /// The per-transition inputs of the loss, on the device. Masks are 1.0 / 0.0.
-pub struct LossInputs {
+struct LossInputs {
     /// `[B, COMPONENTS]`: Q_d(s, a_d) of the online network.
-    pub taken_q: Tensor<2>,
+    taken_q: Tensor<2>,
     /// `[B, COMPONENTS]`: q'_d = Q_d(s', a'_d) of the target network.
-    pub next_q: Tensor<2>,
+    next_q: Tensor<2>,
     /// `[B, COMPONENTS]`: m_d, the components the taken function uses.
-    pub taken_mask: Tensor<2>,
+    taken_mask: Tensor<2>,
     /// `[B, COMPONENTS]`: m'_d, the components the next action's function uses.
-    pub next_mask: Tensor<2>,
+    next_mask: Tensor<2>,
     /// `[B]`: the (n-step) return before bootstrapping.
-    pub reward: Tensor<1>,
+    reward: Tensor<1>,
     /// `[B]`: 1.0 where s' is terminal.
-    pub terminal: Tensor<1>,
+    terminal: Tensor<1>,
     /// `[B]`: importance weights.
-    pub weight: Tensor<1>,
+    weight: Tensor<1>,
 }
 
 /// The batch loss (a scalar) and each transition's new priority basis (mean |TD| over the
@@ -41,7 +41,7 @@ pub struct LossInputs {
 /// loss is averaged over the transitions whose function uses it and the components'
 /// averages are summed (the reference's reduction), so a batch of mostly no_op steps
 /// still trains the screen heads at full strength.
-pub fn component_loss(
+fn component_loss(
     formula: LossFormula,
     inputs: LossInputs,
     discount: f32,
@@ -239,6 +239,91 @@ impl Learner {
         BatchResult {
             loss: loss.into_scalar::<f32>(),
             td: td.into_data().try_to_vec::<f32>().expect("f32 priorities"),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use burn::tensor::TensorData;
+
+    use super::*;
+    use crate::agent::test_support::{close, values};
+
+    fn tensor2(rows: &[[f32; 3]], device: &Device) -> Tensor<2> {
+        let flat: Vec<f32> = rows.iter().flatten().copied().collect();
+        Tensor::from_data(TensorData::new(flat, [rows.len(), 3]), device)
+    }
+
+    fn tensor1(values: &[f32], device: &Device) -> Tensor<1> {
+        Tensor::from_data(TensorData::new(values.to_vec(), [values.len()]), device)
+    }
+
+    /// Two transitions: a select_rect (all three components used) that is not terminal,
+    /// and an attack (function + screen) that is terminal. Next actions: attack, then no_op.
+    fn loss_case(device: &Device) -> LossInputs {
+        LossInputs {
+            taken_q: tensor2(&[[1.0, 2.0, 3.0], [0.5, 4.0, 9.0]], device),
+            next_q: tensor2(&[[2.0, 4.0, 100.0], [7.0, 7.0, 7.0]], device),
+            taken_mask: tensor2(&[[1.0, 1.0, 1.0], [1.0, 1.0, 0.0]], device),
+            next_mask: tensor2(&[[1.0, 1.0, 0.0], [1.0, 0.0, 0.0]], device),
+            reward: tensor1(&[1.0, 2.0], device),
+            terminal: tensor1(&[0.0, 1.0], device),
+            weight: tensor1(&[0.5, 1.0], device),
+        }
+    }
+
+    fn huber(x: f32) -> f32 {
+        if x.abs() <= 1.0 {
+            0.5 * x * x
+        } else {
+            x.abs() - 0.5
+        }
+    }
+
+    #[test]
+    fn loss_formulas_match_hand_computed_values() {
+        let device = Device::flex();
+        let gamma = 0.5;
+        // Transition 0: y = 1 + 0.5 * (2 + 4) / 2 = 2.5; transition 1 (terminal): y = 2.
+        let cases = [
+            (
+                // Residuals 0: (2.5 - 1, 2.5 - 2, 2.5 - 3) at w 0.5; 1: (2 - 0.5, 2 - 4) at
+                // w 1, screen2 unused. Each component: the mean of w Huber over the
+                // transitions that use it (function and screen: both; screen2: transition
+                // 0 alone).
+                LossFormula::AvgYComparedToComponents,
+                (0.5 * huber(1.5) + huber(1.5)) / 2.0
+                    + (0.5 * huber(0.5) + huber(-2.0)) / 2.0
+                    + 0.5 * huber(-0.5),
+                vec![(1.5 + 0.5 + 0.5) / 3.0, (1.5 + 2.0) / 2.0],
+            ),
+            (
+                // 0: mean Q = 2, residual 0.5 at w 0.5; 1: mean Q over used = 2.25, -0.25.
+                LossFormula::AvgYComparedToAvgPrediction,
+                (0.5 * huber(0.5) + huber(-0.25)) / 2.0,
+                vec![(1.5 + 0.5 + 0.5) / 3.0, (1.5 + 2.0) / 2.0],
+            ),
+            (
+                // 0: y_d = 1 + 0.5 q'_d = (2, 3, 51); 1: y_d = 2 (terminal).
+                LossFormula::PairwiseComponentComparison,
+                (0.5 * huber(1.0) + huber(1.5)) / 2.0
+                    + (0.5 * huber(1.0) + huber(-2.0)) / 2.0
+                    + 0.5 * huber(48.0),
+                vec![(1.0 + 1.0 + 48.0) / 3.0, (1.5 + 2.0) / 2.0],
+            ),
+        ];
+        for (formula, expected_loss, expected_td) in cases {
+            let (loss, td) = component_loss(formula, loss_case(&device), gamma, 1.0);
+            let loss = values(loss)[0];
+            assert!(
+                close(loss, expected_loss, 1e-5),
+                "{}: loss {loss} vs {expected_loss}",
+                formula.name()
+            );
+            for (a, b) in values(td).iter().zip(&expected_td) {
+                assert!(close(*a, *b, 1e-5), "{}: td {a} vs {b}", formula.name());
+            }
         }
     }
 }

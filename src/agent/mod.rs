@@ -7,27 +7,39 @@
 //! - [`greedy`]: the greedy action, one rule for acting and for the target.
 //! - [`batch`]: tensors from states and transitions.
 //! - [`learner`]: targets, the three loss formulas, the optimizer step.
-//! - [`replay`]: replay memory with a sum tree.
+//! - [`replay`]: replay memory with a sum tree; n-step returns.
 //! - [`policy`]: epsilon-greedy acting; the trained policy as a `Player`.
 //! - [`metrics`]: what `metrics.csv` records per episode, diagnostics included.
-//! - [`train`]: the training loop; [`run`]: run directories and checkpoints;
-//!   [`resume`]: what a checkpoint keeps to continue an interrupted run exactly.
+//! - [`config`]: the training configuration, its presets and TOML overrides.
+//! - [`train`]: the training loop, with `options` (what a run is given), `lane` (an
+//!   environment's episode in flight), `checkpoint` (saving, restoring, [`resume()`]) and
+//!   `evaluation` ([`evaluate_policy`]); [`run`]: run directories and checkpoint files;
+//!   [`mod@resume`]: what a checkpoint keeps to continue an interrupted run exactly.
 
 pub mod action;
 pub mod batch;
+mod checkpoint;
 pub mod config;
 pub mod device;
+mod evaluation;
 pub mod greedy;
+mod lane;
 pub mod learner;
 pub mod metrics;
 pub mod network;
+mod options;
 pub mod policy;
 pub mod replay;
 pub mod resume;
 pub mod run;
+#[cfg(test)]
+mod test_support;
 pub mod train;
 
+pub use checkpoint::{Resumed, resume};
 pub use config::{LossFormula, PRESETS, TrainConfig};
 pub use device::DeviceChoice;
+pub use evaluation::evaluate_policy;
+pub use options::TrainOptions;
 pub use run::Model;
-pub use train::{Resumed, TrainOptions, Trainer, evaluate_policy, resume};
+pub use train::Trainer;

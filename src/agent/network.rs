@@ -107,13 +107,13 @@ impl ScreenBranch {
 /// Q values per component: `[batch, functions]`, `[batch, heads * S*S]` (head h's pixels
 /// at h * S*S..), `[batch, S*S]`.
 #[derive(Debug, Clone)]
-pub struct QValues {
-    pub components: [Tensor<2>; COMPONENTS],
+pub(crate) struct QValues {
+    pub(crate) components: [Tensor<2>; COMPONENTS],
 }
 
 impl QValues {
     /// Per state, each component's Q values as plain vectors.
-    pub fn rows(self) -> Vec<QRow> {
+    pub(crate) fn rows(self) -> Vec<QRow> {
         let columns = self.components.map(|c| {
             let [_, width] = c.dims();
             (
@@ -142,7 +142,7 @@ pub struct QNetwork {
 }
 
 /// Passes `x` forward unchanged and scales its gradient by `scale` on the way back.
-pub fn scale_gradient<const D: usize>(x: Tensor<D>, scale: f32) -> Tensor<D> {
+fn scale_gradient<const D: usize>(x: Tensor<D>, scale: f32) -> Tensor<D> {
     x.clone() * scale + x.detach() * (1.0 - scale)
 }
 
@@ -190,7 +190,7 @@ impl QNetwork {
     }
 
     /// `x`: `[batch, channels, S, S]`.
-    pub fn forward(&self, x: Tensor<4>) -> QValues {
+    pub(crate) fn forward(&self, x: Tensor<4>) -> QValues {
         let mut h = x;
         for block in &self.trunk {
             h = block.forward(h);
@@ -216,5 +216,54 @@ impl QNetwork {
                 duel(self.screen2.forward(per_component(&action_input))),
             ],
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agent::batch::state_batch;
+    use crate::agent::config::TrainConfig;
+    use crate::agent::test_support::{close, observed_states, scenario, tiny_input, values};
+
+    #[test]
+    fn gradient_scaling_passes_values_and_scales_gradients() {
+        let device = Device::flex().autodiff();
+        let x = Tensor::<1>::from_floats([1.0, -2.0, 3.0], &device).require_grad();
+        let y = scale_gradient(x.clone(), 0.25);
+        assert_eq!(values(y.clone().inner()), vec![1.0, -2.0, 3.0]);
+        let grads = (y * 2.0).sum().backward();
+        assert_eq!(values(x.grad(&grads).unwrap()), vec![0.5, 0.5, 0.5]);
+    }
+
+    #[test]
+    fn dueling_heads_have_the_component_shapes() {
+        let input = tiny_input(&scenario("4m"));
+        let device = Device::flex();
+        let shared = TrainConfig::tiny().network;
+        let network = QNetwork::new(&shared, input.channels, &device, 0);
+        let states = observed_states(&input, 3);
+        let q = network.forward(state_batch(states.iter(), &input, &device));
+        let pixels = input.size * input.size;
+        assert_eq!(q.components[0].dims(), [3, 5]);
+        assert_eq!(q.components[1].dims(), [3, pixels]);
+        assert_eq!(q.components[2].dims(), [3, pixels]);
+        let per_function = TrainConfig::tiny().with_options(true).network;
+        let network = QNetwork::new(&per_function, input.channels, &device, 0);
+        let q = network.forward(state_batch(states.iter(), &input, &device));
+        assert_eq!(
+            q.components[1].dims(),
+            [3, 3 * pixels],
+            "select_rect, attack, move"
+        );
+        // Each head is its own dueling combination: its advantages average to V.
+        let screen = values(q.components[1].clone());
+        let head_means: Vec<f32> = screen[..3 * pixels]
+            .chunks(pixels)
+            .map(|h| h.iter().sum::<f32>() / pixels as f32)
+            .collect();
+        assert!(
+            close(head_means[0], head_means[1], 1e-4) && close(head_means[1], head_means[2], 1e-4)
+        );
     }
 }

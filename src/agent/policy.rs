@@ -22,6 +22,13 @@ pub struct InputSpec {
     pub size: usize,
 }
 
+impl InputSpec {
+    /// An observation in the form the network takes and replay memory keeps.
+    pub(crate) fn state(&self, observation: &Observation) -> SparseState {
+        SparseState::from_compact(&observation.compact(&self.features))
+    }
+}
+
 /// How actions are drawn when the policy explores.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Exploration {
@@ -140,7 +147,7 @@ impl Policy {
                 let greedy = self.rule.choose(&chooser, &evaluator, bits, ties);
                 let explored = rng.random::<f64>() < exploration.epsilon;
                 let action = if explored {
-                    self.random_action(&chooser, bits, exploration.keep_greedy_pixel, rng)
+                    self.exploratory_action(&chooser, bits, exploration.keep_greedy_pixel, rng)
                 } else {
                     greedy.action
                 };
@@ -163,7 +170,7 @@ impl Policy {
 
     /// A uniformly random available function; each of its pixels the greedy one of that
     /// function with probability `keep_greedy_pixel`, else uniform.
-    fn random_action(
+    fn exploratory_action(
         &self,
         chooser: &QRow,
         available: u8,
@@ -187,7 +194,7 @@ impl Policy {
 }
 
 /// A uniformly random available function with uniformly random pixels.
-pub fn random_action(available: u8, size: usize, rng: &mut impl Rng) -> ComponentAction {
+pub(crate) fn random_action(available: u8, size: usize, rng: &mut impl Rng) -> ComponentAction {
     let functions: Vec<u8> = (0..FunctionId::ALL.len() as u8)
         .filter(|f| available & (1 << f) != 0)
         .collect();
@@ -239,7 +246,7 @@ impl Player for DqnPlayer {
             "the model was trained on a {0}x{0} screen",
             spec.size
         );
-        let state = SparseState::from_compact(&observation.compact(&spec.features));
+        let state = spec.state(observation);
         let bits = available_bits(&observation.available_actions);
         let exploration = Exploration {
             epsilon: self.epsilon,
@@ -250,5 +257,20 @@ impl Player for DqnPlayer {
             .act(&[&state], &[bits], exploration, &mut self.rng)
             .remove(0);
         decision.action.to_action(spec.size)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn random_actions_take_available_functions_and_on_screen_pixels() {
+        let mut rng = Pcg64Mcg::seed_from_u64(0);
+        for bits in 1u8..32 {
+            let random = random_action(bits, 8, &mut rng);
+            assert!(bits & (1 << random.function) != 0);
+            assert!(random.screen < 64 && random.screen2 < 64);
+        }
     }
 }

@@ -8,7 +8,6 @@
 //! `checkpoint.toml`, written after it, names the folder to resume from; older folders
 //! and leftovers of an interrupted write are removed once it does.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
@@ -17,6 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use super::action::ComponentAction;
 use super::metrics::EpisodeTally;
+use super::run::{read, sync_folder, write_synced};
 
 /// Bumped whenever what a resume folder holds changes meaning.
 pub const FORMAT: u32 = 1;
@@ -87,12 +87,7 @@ pub fn write(run_dir: &Path, files: &ResumeFiles) -> anyhow::Result<String> {
         (OPTIMIZER_FILE, &files.optimizer),
         (MEMORY_FILE, &files.memory),
     ] {
-        let path = partial.join(file);
-        let mut out = std::fs::File::create(&path)
-            .with_context(|| format!("cannot write {}", path.display()))?;
-        out.write_all(bytes)
-            .and_then(|()| out.sync_all())
-            .with_context(|| format!("cannot write {}", path.display()))?;
+        write_synced(&partial.join(file), bytes)?;
     }
     sync_folder(&partial);
     // A folder of this name is left from a write whose checkpoint record never followed
@@ -107,20 +102,12 @@ pub fn write(run_dir: &Path, files: &ResumeFiles) -> anyhow::Result<String> {
     Ok(name)
 }
 
-fn sync_folder(folder: &Path) {
-    if let Ok(dir) = std::fs::File::open(folder) {
-        // Not every filesystem can sync a folder; the rename is atomic regardless.
-        let _ = dir.sync_all();
-    }
-}
-
 /// The trainer state in folder `name`, refused (naming both) when another format or
 /// version of skirmish wrote it.
 pub fn read_state(run_dir: &Path, name: &str) -> anyhow::Result<(PathBuf, TrainerState)> {
     let folder = run_dir.join(name);
     let path = folder.join(STATE_FILE);
-    let text = std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
-    let state: TrainerState = serde_json::from_slice(&text).with_context(|| {
+    let state: TrainerState = serde_json::from_slice(&read(&path)?).with_context(|| {
         format!(
             "{}: not a trainer state this version reads (format {FORMAT})",
             path.display()

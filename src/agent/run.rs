@@ -88,24 +88,53 @@ pub fn read_checkpoint(dir: &Path) -> anyhow::Result<Option<CheckpointInfo>> {
     })?))
 }
 
+/// Creates the run directory `dir` for a new run of `run`, locked: its `config.toml`, and
+/// its `metrics.csv` opened to write.
+pub(crate) fn start_run_dir(
+    dir: &Path,
+    run: &RunConfig,
+) -> anyhow::Result<(csv::Writer<std::fs::File>, std::fs::File)> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let lock = lock_run_dir(dir)?;
+    write_atomic(&dir.join(CONFIG_FILE), toml::to_string(run)?.as_bytes())?;
+    let path = dir.join(METRICS_FILE);
+    let metrics = csv::Writer::from_path(&path)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    Ok((metrics, lock))
+}
+
 /// Writes `bytes` to `path` so that readers see the old file or the new one, never a
 /// part: a temporary file in the same folder, flushed to disk, then renamed over.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     let folder = path.parent().unwrap_or(Path::new("."));
     let name = path.file_name().context("a file name")?.to_string_lossy();
     let temporary = folder.join(format!(".{name}{}", super::resume::PARTIAL_SUFFIX));
-    let mut file = std::fs::File::create(&temporary)
-        .with_context(|| format!("cannot write {}", temporary.display()))?;
-    file.write_all(bytes)?;
-    file.sync_all()?;
-    drop(file);
+    write_synced(&temporary, bytes)?;
     std::fs::rename(&temporary, path)
         .with_context(|| format!("cannot replace {}", path.display()))?;
+    sync_folder(folder);
+    Ok(())
+}
+
+/// Writes `bytes` to a new file at `path` and flushes it to disk.
+pub(crate) fn write_synced(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    let cannot = || format!("cannot write {}", path.display());
+    let mut file = std::fs::File::create(path).with_context(cannot)?;
+    file.write_all(bytes)
+        .and_then(|()| file.sync_all())
+        .with_context(cannot)
+}
+
+/// Persists the renames in `folder`.
+pub(crate) fn sync_folder(folder: &Path) {
     if let Ok(dir) = std::fs::File::open(folder) {
-        // Persist the rename itself; not every filesystem supports syncing a folder.
+        // Not every filesystem can sync a folder; the rename is atomic regardless.
         let _ = dir.sync_all();
     }
-    Ok(())
+}
+
+pub(crate) fn read(path: &Path) -> anyhow::Result<Vec<u8>> {
+    std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))
 }
 
 pub fn network_bytes(network: &QNetwork) -> anyhow::Result<Vec<u8>> {
@@ -134,8 +163,7 @@ pub fn save_checkpoint(
 }
 
 pub fn load_network(path: &Path, network: QNetwork) -> anyhow::Result<QNetwork> {
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes))
+    let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(read(path)?))
         .map_err(|e| anyhow::anyhow!("{}: not a model file: {e:?}", path.display()))?;
     network
         .try_load_record(record)

@@ -1,0 +1,287 @@
+//! Training configuration: the structures and what their values mean; named presets
+//! (`presets`), overridable from a TOML file (`overrides`). Written out in full with
+//! every run so that the run can be repeated exactly.
+
+mod overrides;
+mod presets;
+
+use serde::{Deserialize, Serialize};
+
+use super::replay::PriorityConfig;
+use crate::scenario::Scenario;
+pub use presets::PRESETS;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfig {
+    pub network: NetworkConfig,
+    pub learning: LearningConfig,
+    pub replay: ReplayConfig,
+    pub exploration: ExplorationConfig,
+    /// Environments stepped together (their observations form one acting batch).
+    pub envs: usize,
+    /// Checkpoint every this many env steps (and at the end).
+    pub checkpoint_every: u64,
+    /// Greedy evaluation episodes per training scenario at the end of a run.
+    pub eval_episodes: u32,
+}
+
+/// The reference architecture with every size a parameter.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NetworkConfig {
+    /// The environment's screen is set to this size (S x S feature layers).
+    pub screen_size: u32,
+    /// Trunk blocks in order; each runs parallel convolutions (one per kernel size, all
+    /// with `filters` filters) and concatenates them.
+    pub trunk: Vec<ConvBlock>,
+    /// Filters of the 3x3 convolution that starts the screen and screen2 branches.
+    pub screen_filters: usize,
+    /// Max-pool kernel (and stride) before the dense layers of value and function.
+    pub pool: usize,
+    /// Hidden dense layers of the value and function branches.
+    pub dense: Vec<usize>,
+    /// One screen head for every pointing function (the reference), or one each.
+    #[serde(default)]
+    pub screen_heads: ScreenHeads,
+}
+
+/// Whether select_rect's first corner, attack_screen and move_screen share one screen
+/// head. Shared, a pixel's value mixes "attack here", "walk here without firing" and
+/// "a rectangle corner here"; per function, each has its own head.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ScreenHeads {
+    #[default]
+    Shared,
+    PerFunction,
+}
+
+/// How the greedy action's function is chosen, when acting and for the target's a'_0.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Selection {
+    /// The reference: argmax of the function head alone. The function head then values
+    /// attack_screen at the pixels in the data, which while the policy never attacks are
+    /// random ones: a fixed point at no_op.
+    #[default]
+    FunctionHead,
+    /// Each function scored by the mean of its components' values at the greedy
+    /// indices (the average the default target takes), the indices chosen by the acting
+    /// network and valued by the target network, as double DQN does, so that the
+    /// maximum over many noisy pixels does not favour the functions with most components.
+    Joint,
+}
+
+impl NetworkConfig {
+    /// The scenario as this network sees it: its screen at the network's input size.
+    pub fn observe(&self, scenario: &Scenario) -> Scenario {
+        let mut scenario = scenario.clone();
+        scenario.screen_size = self.screen_size;
+        scenario
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConvBlock {
+    pub filters: usize,
+    pub kernels: Vec<usize>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum LossFormula {
+    /// y = r + gamma * mean of the next action's used components' target values;
+    /// loss = sum over used components of Huber(w (y - Q_d)).
+    AvgYComparedToComponents,
+    /// Same y; loss = Huber(w (y - mean of the used components' Q)).
+    AvgYComparedToAvgPrediction,
+    /// y_d = r + gamma * q'_d per component; loss = sum over used of Huber(w (y_d - Q_d)).
+    PairwiseComponentComparison,
+}
+
+impl LossFormula {
+    pub fn name(self) -> &'static str {
+        match self {
+            LossFormula::AvgYComparedToComponents => "avg_y_compared_to_components",
+            LossFormula::AvgYComparedToAvgPrediction => "avg_y_compared_to_avg_prediction",
+            LossFormula::PairwiseComponentComparison => "pairwise_component_comparison",
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LearningConfig {
+    pub learning_rate: f64,
+    /// L2 penalty on the weights (Adam's weight decay).
+    pub l2: f32,
+    pub discount: f32,
+    pub batch_size: usize,
+    /// One learning batch every this many env steps.
+    pub train_every: u64,
+    /// Copy the online network to the target network every this many env steps.
+    pub target_update: u64,
+    /// Env steps of uniformly random play before learning starts.
+    pub learning_starts: u64,
+    pub double_dqn: bool,
+    pub loss: LossFormula,
+    pub huber_delta: f32,
+    #[serde(default)]
+    pub selection: Selection,
+    /// Steps summed into one return before bootstrapping (1: the reference).
+    #[serde(default = "one")]
+    pub n_step: u32,
+}
+
+fn one() -> u32 {
+    1
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReplayConfig {
+    pub capacity: usize,
+    pub prioritized: bool,
+    pub alpha: f64,
+    pub beta_start: f64,
+    pub priority_epsilon: f64,
+}
+
+impl ReplayConfig {
+    pub(crate) fn priorities(&self) -> Option<PriorityConfig> {
+        self.prioritized.then_some(PriorityConfig {
+            alpha: self.alpha,
+            beta_start: self.beta_start,
+            epsilon: self.priority_epsilon,
+        })
+    }
+
+    /// Importance-weight exponent, annealed linearly to 1 over the run.
+    pub fn beta(&self, step: u64, total: u64) -> f64 {
+        let t = (step as f64 / total.max(1) as f64).min(1.0);
+        self.beta_start + (1.0 - self.beta_start) * t
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExplorationConfig {
+    pub epsilon_start: f64,
+    pub epsilon_end: f64,
+    /// Epsilon moves from start to end over this fraction of the run, then stays.
+    pub anneal_fraction: f64,
+    #[serde(default)]
+    pub schedule: Schedule,
+    /// Count the anneal from the end of the random warm-up instead of from step 0.
+    #[serde(default)]
+    pub from_warmup_end: bool,
+    /// When exploring, each pixel a random function uses is the greedy pixel (of that
+    /// function's head) with this probability, else uniform: component-wise exploration,
+    /// so that a function gets data at the pixels the policy would click. 0: the reference.
+    #[serde(default)]
+    pub keep_greedy_pixel: f64,
+    /// Break exact ties between greedy values at random instead of taking the first.
+    #[serde(default)]
+    pub random_ties: bool,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Schedule {
+    #[default]
+    Exponential,
+    Linear,
+}
+
+impl ExplorationConfig {
+    /// Epsilon after `step` of `total` env steps, the first `warmup` of them random.
+    pub fn epsilon(&self, step: u64, total: u64, warmup: u64) -> f64 {
+        if step < warmup {
+            return 1.0;
+        }
+        let (step, total) = if self.from_warmup_end {
+            (step - warmup, total.saturating_sub(warmup))
+        } else {
+            (step, total)
+        };
+        let horizon = (self.anneal_fraction * total as f64).max(1.0);
+        let t = (step as f64 / horizon).min(1.0);
+        match self.schedule {
+            Schedule::Exponential => {
+                self.epsilon_start * (self.epsilon_end / self.epsilon_start).powf(t)
+            }
+            Schedule::Linear => self.epsilon_start + (self.epsilon_end - self.epsilon_start) * t,
+        }
+    }
+}
+
+impl TrainConfig {
+    /// Values that deserialise but cannot work: (field, why).
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let fail = |field: &str, message: &str| Err((field.to_string(), message.to_string()));
+        let n = &self.network;
+        if !(4..=256).contains(&n.screen_size) {
+            return fail("network.screen_size", "must be 4..=256");
+        }
+        if n.trunk.is_empty()
+            || n.trunk
+                .iter()
+                .any(|b| b.filters == 0 || b.kernels.is_empty())
+        {
+            return fail("network.trunk", "needs blocks with filters > 0 and kernels");
+        }
+        if n.trunk
+            .iter()
+            .flat_map(|b| &b.kernels)
+            .any(|&k| k == 0 || k % 2 == 0)
+        {
+            return fail("network.trunk", "kernels must be odd (same padding)");
+        }
+        if n.pool == 0 || n.pool > n.screen_size as usize {
+            return fail("network.pool", "must be 1..=screen_size");
+        }
+        if n.screen_filters == 0 || n.dense.contains(&0) {
+            return fail("network.dense", "layer sizes must be positive");
+        }
+        let l = &self.learning;
+        if l.batch_size == 0 || l.train_every == 0 || l.target_update == 0 {
+            return fail(
+                "learning",
+                "batch_size, train_every and target_update must be positive",
+            );
+        }
+        if !(l.learning_rate > 0.0) || !(0.0..=1.0).contains(&l.discount) {
+            return fail(
+                "learning",
+                "learning_rate must be > 0 and discount in 0..=1",
+            );
+        }
+        if self.replay.capacity < l.batch_size {
+            return fail("replay.capacity", "must hold at least one batch");
+        }
+        let e = &self.exploration;
+        if !(0.0 < e.epsilon_end
+            && e.epsilon_end <= 1.0
+            && 0.0 < e.epsilon_start
+            && e.epsilon_start <= 1.0)
+        {
+            return fail("exploration", "epsilons must be in (0, 1]");
+        }
+        if !(1..=32).contains(&l.n_step) {
+            return fail("learning.n_step", "must be 1..=32");
+        }
+        if !(0.0..=1.0).contains(&e.keep_greedy_pixel) {
+            return fail("exploration.keep_greedy_pixel", "must be in 0..=1");
+        }
+        if self.envs == 0 || self.checkpoint_every == 0 {
+            return fail("envs", "envs and checkpoint_every must be positive");
+        }
+        Ok(())
+    }
+
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a config serialises")
+    }
+}
