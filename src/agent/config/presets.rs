@@ -129,7 +129,7 @@ impl TrainConfig {
     /// Smallest that still has every part: for tests and smoke runs.
     pub fn tiny() -> Self {
         let mut config = Self::cpu();
-        // The CPU network on an 8x8 screen with half its trunk filters and dense units.
+        // cpu's network halved on an 8x8 screen: the smallest that keeps every part.
         let network = &mut config.network;
         network.screen_size = 8;
         network.trunk[0].filters = 2;
