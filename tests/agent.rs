@@ -489,6 +489,7 @@ fn a_short_training_run_leaves_the_no_op_fixed_point_and_beats_the_idle_player()
         2,
         2,
         &indicatif::ProgressBar::hidden(),
+        None,
     )
     .unwrap();
     eprintln!(

@@ -547,6 +547,7 @@ fn evaluation_is_deterministic_whatever_the_threads() {
             7,
             threads,
             &progress,
+            None,
         )
         .unwrap()
     };

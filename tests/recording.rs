@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicU64;
 
 use skirmish::env::Env;
-use skirmish::eval::{RecordTo, evaluate, evaluate_recorded, play_episode_recorded};
+use skirmish::eval::{RecordTo, evaluate, play_episode_recorded};
 use skirmish::players::Scripted;
 use skirmish::recording::{Recorder, Recording, ScenarioSource, decode_action, encode_action};
 use skirmish::scenario::UnitTypes;
@@ -223,12 +223,12 @@ fn eval_records_what_it_scores() {
     let source = ScenarioSource::load("8m", &UnitTypes::shipped()).unwrap();
     let progress = indicatif::ProgressBar::hidden();
     let make = |seed| Scripted::Ra.player(seed);
-    let plain = evaluate(&source.scenario, "RA", &make, 4, 9, 2, &progress).unwrap();
+    let plain = evaluate(&source.scenario, "RA", &make, 4, 9, 2, &progress, None).unwrap();
     let record = RecordTo {
         dir: &dir,
         source: &source,
     };
-    let recorded = evaluate_recorded(
+    let recorded = evaluate(
         &source.scenario,
         "RA",
         &make,

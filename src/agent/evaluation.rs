@@ -21,7 +21,7 @@ pub fn evaluate_policy(
     let make = DqnPlayer::factory(name.to_string(), policy.clone(), epsilon);
     let progress = indicatif::ProgressBar::hidden();
     Ok(eval::evaluate(
-        scenario, name, &make, episodes, seed, threads, &progress,
+        scenario, name, &make, episodes, seed, threads, &progress, None,
     )?)
 }
 

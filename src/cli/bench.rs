@@ -121,12 +121,8 @@ pub fn run(command: BenchCommand, context: &Context) -> anyhow::Result<()> {
             print_report(&report, args.json)
         }
         BenchCommand::Train(args) => {
-            let PresetArgs {
-                scenario,
-                preset,
-                json,
-            } = &args.common;
-            let scenario = context.scenario(scenario)?;
+            let PresetArgs { preset, json, .. } = &args.common;
+            let scenario = context.scenario(&args.common.scenario)?;
             let config = TrainConfig::resolve(preset, args.config.as_deref())?;
             let (device, line) = device::select(args.device)?;
             eprintln!("{line}");
@@ -171,12 +167,8 @@ pub fn run(command: BenchCommand, context: &Context) -> anyhow::Result<()> {
             Ok(())
         }
         BenchCommand::Soak(args) => {
-            let PresetArgs {
-                scenario,
-                preset,
-                json,
-            } = &args.common;
-            let scenario = context.scenario(scenario)?;
+            let PresetArgs { preset, json, .. } = &args.common;
+            let scenario = context.scenario(&args.common.scenario)?;
             let report = if args.mode == "env" {
                 bench::soak_env(&scenario, args.steps, args.samples)?
             } else {
@@ -197,13 +189,9 @@ pub fn run(command: BenchCommand, context: &Context) -> anyhow::Result<()> {
             print_report(&report, *json)
         }
         BenchCommand::Checkpoint(args) => {
-            let PresetArgs {
-                scenario,
-                preset,
-                json,
-            } = &args.common;
+            let PresetArgs { preset, json, .. } = &args.common;
             let report = bench::bench_checkpoint(
-                &context.scenario(scenario)?,
+                &context.scenario(&args.common.scenario)?,
                 preset,
                 TrainConfig::preset(preset)?,
                 burn::tensor::Device::flex(),

@@ -51,34 +51,7 @@ impl EvalRow {
     }
 }
 
-/// Plays `episodes` episodes of `scenario`, each lane with its own player from
-/// `make_player(seed)`, and counts the outcomes.
-pub fn evaluate(
-    scenario: &Scenario,
-    player_name: &str,
-    make_player: &(dyn Fn(u64) -> Box<dyn Player> + Sync),
-    episodes: u32,
-    seed: u64,
-    threads: usize,
-    progress: &ProgressBar,
-) -> Result<EvalRow, ActionError> {
-    evaluate_recorded(
-        scenario,
-        player_name,
-        make_player,
-        episodes,
-        seed,
-        threads,
-        progress,
-        None,
-    )
-    .map_err(|e| match e {
-        EvalError::Action(e) => e,
-        EvalError::Record(e) => unreachable!("nothing is recorded: {e}"),
-    })
-}
-
-/// Where [`evaluate_recorded`] writes its recordings: one file per lane,
+/// Where [`evaluate`] writes its recordings: one file per lane,
 /// `DIR/<scenario>-<player>-lane<NN>.json`, holding that lane's episodes in order.
 pub struct RecordTo<'a> {
     pub dir: &'a Path,
@@ -93,9 +66,10 @@ pub enum EvalError {
     Record(anyhow::Error),
 }
 
-/// [`evaluate`], recording every episode when `record` is given (the results are the same).
-#[allow(clippy::too_many_arguments)]
-pub fn evaluate_recorded(
+/// Plays `episodes` episodes of `scenario`, each lane with its own player from
+/// `make_player(seed)`, and counts the outcomes; records every episode when `record` is
+/// given (the results are the same).
+pub fn evaluate(
     scenario: &Scenario,
     player_name: &str,
     make_player: &(dyn Fn(u64) -> Box<dyn Player> + Sync),
@@ -184,7 +158,7 @@ pub fn score_table(
         for contender in contenders {
             progress.set_message(format!("{} {}", source.scenario.name, contender.name));
             let (scenario, players) = (contender.prepare)(&source.scenario)?;
-            rows.push(evaluate_recorded(
+            rows.push(evaluate(
                 &scenario,
                 &contender.name,
                 &players,

@@ -310,6 +310,7 @@ impl Plan {
                         job.seed,
                         context.threads,
                         &indicatif::ProgressBar::hidden(),
+                        None,
                     )?;
                     (row, None)
                 }

@@ -130,18 +130,20 @@ fn resolve_orders(
     let mechanics = scenario.0.mechanics;
     let now = episode.game_loop;
     seen.clear();
-    seen.extend(units.iter().map(|u| Seen {
-        entity: u.entity,
-        side: *u.side,
-        position: u.transform.translation.truncate(),
-        radius: u.radius.0,
-        armed: u.weapon.damage > 0.0,
-        settled: u
-            .settled
-            .0
-            .filter(|_| *u.order == Order::Idle && u.target.0.is_none()),
-        last_help_call: u.last_call.0,
-        help_interval: u.awareness.help_interval_loops,
+    seen.extend(units.iter().map(|u| {
+        Seen {
+            entity: u.entity,
+            side: *u.side,
+            position: u.transform.translation.truncate(),
+            radius: u.radius.0,
+            armed: u.weapon.damage > 0.0,
+            settled: u
+                .settled
+                .0
+                .filter(|_| *u.order == Order::Idle && u.target.0.is_none()),
+            last_help_call: u.last_call.0,
+            help_interval: u.awareness.help_interval_loops,
+        }
     }));
     entities.rebuild(seen.iter().map(|s| s.entity));
     let find = |e: Entity| entities.get(e).map(|i| seen[i]);
