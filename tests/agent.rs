@@ -12,11 +12,12 @@ use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 
 use skirmish::agent::action::ComponentAction;
+use skirmish::agent::batch::InputSpec;
 use skirmish::agent::config::{ScreenHeads, Selection, TrainConfig};
 use skirmish::agent::greedy::GreedyRule;
 use skirmish::agent::learner::Learner;
 use skirmish::agent::network::QNetwork;
-use skirmish::agent::policy::{InputSpec, Policy};
+use skirmish::agent::policy::Policy;
 use skirmish::agent::replay::Transition;
 use skirmish::agent::run::{self, Model};
 use skirmish::agent::{TrainOptions, Trainer};

@@ -174,7 +174,7 @@ fn ten_kills_at_random_moments_all_recover_and_the_run_ends_as_an_uninterrupted_
             let writing = || {
                 leftovers(&dir)
                     .iter()
-                    .any(|n| n.ends_with(resume::PARTIAL_SUFFIX))
+                    .any(|n| n.ends_with(run::PARTIAL_SUFFIX))
             };
             while (steps() == before || !writing()) && started.elapsed() < Duration::from_secs(20) {
                 std::thread::sleep(Duration::from_micros(200));

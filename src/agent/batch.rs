@@ -3,8 +3,23 @@
 use burn::tensor::{Device, Int, Tensor, TensorData};
 
 use super::action::{COMPONENTS, used_components};
-use super::policy::InputSpec;
-use crate::env::SparseState;
+use crate::env::{Observation, SparseState};
+use crate::scenario::FeatureConfig;
+
+/// What the policy needs besides weights to turn an observation into a network input.
+#[derive(Debug, Clone)]
+pub struct InputSpec {
+    pub features: FeatureConfig,
+    pub channels: usize,
+    pub size: usize,
+}
+
+impl InputSpec {
+    /// An observation in the form the network takes and replay memory keeps.
+    pub(crate) fn state(&self, observation: &Observation) -> SparseState {
+        SparseState::from_compact(&observation.compact(&self.features))
+    }
+}
 
 /// Feature tensors of sparse states, `[B, C, S, S]`.
 pub(crate) fn state_batch<'a>(

@@ -4,9 +4,9 @@
 use std::sync::Arc;
 
 use super::action::{ComponentAction, available_bits};
+use super::batch::InputSpec;
 use super::config::LearningConfig;
 use super::metrics::EpisodeTally;
-use super::policy::InputSpec;
 use super::replay::{NStepBuffer, Transition};
 use super::resume::{self, LaneState};
 use crate::env::{Env, Observation, SparseState, TimeStep};

@@ -8,11 +8,11 @@ use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord}
 use burn::tensor::{Bytes, Device, Int, Tensor};
 
 use super::action::{COMPONENTS, FUNCTION, SCREEN, SCREEN2};
+use super::batch::InputSpec;
 use super::batch::{component_mask, index_column, rows, state_batch, vector};
 use super::config::{LearningConfig, LossFormula, ScreenHeads};
 use super::greedy::{Greedy, GreedyRule, first_of_ties};
 use super::network::{QNetwork, QValues};
-use super::policy::InputSpec;
 use super::replay::Transition;
 
 /// The per-transition inputs of the loss, on the device. Masks are 1.0 / 0.0.

@@ -5,10 +5,10 @@ use std::path::PathBuf;
 
 use burn::tensor::Device;
 
+use super::batch::InputSpec;
 use super::config::TrainConfig;
 use super::learner::Learner;
 use super::network::QNetwork;
-use super::policy::InputSpec;
 use super::run::RunConfig;
 use crate::env::{Env, env_seed};
 use crate::scenario::Scenario;

@@ -7,27 +7,11 @@ use rand::{Rng, RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
 use super::action::{COMPONENTS, ComponentAction, available_bits};
-use super::batch::state_batch;
+use super::batch::{InputSpec, state_batch};
 use super::greedy::{Greedy, GreedyRule, QRow, first_of_ties};
 use super::network::QNetwork;
 use crate::env::{Action, FunctionId, Observation, SparseState};
 use crate::players::Player;
-use crate::scenario::FeatureConfig;
-
-/// What the policy needs besides weights to turn an observation into a network input.
-#[derive(Debug, Clone)]
-pub struct InputSpec {
-    pub features: FeatureConfig,
-    pub channels: usize,
-    pub size: usize,
-}
-
-impl InputSpec {
-    /// An observation in the form the network takes and replay memory keeps.
-    pub(crate) fn state(&self, observation: &Observation) -> SparseState {
-        SparseState::from_compact(&observation.compact(&self.features))
-    }
-}
 
 /// How actions are drawn when the policy explores.
 #[derive(Debug, Clone, Copy, PartialEq)]

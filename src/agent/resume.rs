@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use super::action::ComponentAction;
 use super::metrics::EpisodeTally;
-use super::run::{read, sync_folder, write_synced};
+use super::run::{PARTIAL_SUFFIX, read, sync_folder, write_synced};
 
 /// Bumped whenever what a resume folder holds changes meaning (2: scenario hashes of
 /// defined bytes, not of `Debug` text).
@@ -29,8 +29,6 @@ pub const TARGET_FILE: &str = "target.bpk";
 pub const OPTIMIZER_FILE: &str = "optimizer.bpk";
 pub const MEMORY_FILE: &str = "memory.bin";
 const FOLDER_PREFIX: &str = "resume-";
-/// What `write_atomic` and `write` name their files and folders while they are written.
-pub const PARTIAL_SUFFIX: &str = ".partial";
 
 /// The trainer's counters and random streams at a checkpoint.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -10,10 +10,11 @@ use burn::store::ModuleRecord;
 use burn::tensor::{Bytes, Device};
 use serde::{Deserialize, Serialize};
 
+use super::batch::InputSpec;
 use super::config::TrainConfig;
 use super::greedy::GreedyRule;
 use super::network::QNetwork;
-use super::policy::{InputSpec, Policy};
+use super::policy::Policy;
 use crate::scenario::{FeatureConfig, Scenario};
 
 pub const CONFIG_FILE: &str = "config.toml";
@@ -103,12 +104,16 @@ pub(crate) fn start_run_dir(
     Ok((metrics, lock))
 }
 
+/// What `write_atomic` and `resume::write` name their files and folders while they are
+/// written.
+pub const PARTIAL_SUFFIX: &str = ".partial";
+
 /// Writes `bytes` to `path` so that readers see the old file or the new one, never a
 /// part: a temporary file in the same folder, flushed to disk, then renamed over.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     let folder = path.parent().unwrap_or(Path::new("."));
     let name = path.file_name().context("a file name")?.to_string_lossy();
-    let temporary = folder.join(format!(".{name}{}", super::resume::PARTIAL_SUFFIX));
+    let temporary = folder.join(format!(".{name}{PARTIAL_SUFFIX}"));
     write_synced(&temporary, bytes)?;
     std::fs::rename(&temporary, path)
         .with_context(|| format!("cannot replace {}", path.display()))?;

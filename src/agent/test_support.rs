@@ -5,8 +5,8 @@ use std::sync::Arc;
 use burn::tensor::Tensor;
 
 use super::action::ComponentAction;
+use super::batch::InputSpec;
 use super::config::TrainConfig;
-use super::policy::InputSpec;
 use super::replay::Transition;
 use crate::env::{Env, SparseState};
 use crate::players::Scripted;

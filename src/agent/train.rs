@@ -35,12 +35,13 @@ use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
 use super::action::available_bits;
+use super::batch::InputSpec;
 use super::evaluation::evaluate_run;
 use super::lane::Lane;
 use super::learner::Learner;
 use super::metrics::{EpisodeContext, MetricsRow};
 use super::options::TrainOptions;
-use super::policy::{Decision, Exploration, InputSpec, Policy};
+use super::policy::{Decision, Exploration, Policy};
 use super::replay::{ReplayMemory, Transition};
 use super::run;
 use crate::env::{SparseState, VecEnv};

@@ -54,9 +54,10 @@ pub fn bench_checkpoint(
     device: burn::tensor::Device,
 ) -> anyhow::Result<CheckpointReport> {
     use crate::agent::action::available_bits;
+    use crate::agent::batch::InputSpec;
     use crate::agent::learner::Learner;
     use crate::agent::network::QNetwork;
-    use crate::agent::policy::{InputSpec, random_action};
+    use crate::agent::policy::random_action;
     use crate::agent::replay::{NStepBuffer, ReplayMemory, Transition};
     use crate::agent::{resume, run};
     use crate::env::{Env, SparseState};

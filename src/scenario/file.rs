@@ -1,6 +1,8 @@
 //! The scenario file format as read from TOML, and its validation into a [`Scenario`]
 //! with errors that name the file, line and field.
 
+use std::path::Path;
+
 use serde::Deserialize;
 use toml::Spanned;
 
@@ -9,9 +11,25 @@ use super::source::{AssetError, Source};
 use super::unit_types::{Check, UnitTypes};
 use crate::sim::spawn;
 
+impl Scenario {
+    /// Loads a scenario file; unit type names are looked up in `unit_types`.
+    pub fn load(path: &Path, unit_types: &UnitTypes) -> Result<Self, AssetError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| Source::new(&file, "").file_error("-", format!("cannot read: {e}")))?;
+        Self::parse(&file, &text, unit_types)
+    }
+
+    pub fn parse(file: &str, text: &str, unit_types: &UnitTypes) -> Result<Self, AssetError> {
+        let source = Source::new(file, text);
+        let raw: ScenarioFile = source.parse()?;
+        raw.validate(&source, unit_types)
+    }
+}
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-pub(super) struct ScenarioFile {
+struct ScenarioFile {
     name: Spanned<String>,
     map: MapFile,
     #[serde(default)]
@@ -122,11 +140,7 @@ fn thresholds(source: &Source, v: &Spanned<Vec<f32>>, field: &str) -> Result<Vec
 }
 
 impl ScenarioFile {
-    pub(super) fn validate(
-        &self,
-        source: &Source,
-        unit_types: &UnitTypes,
-    ) -> Result<Scenario, AssetError> {
+    fn validate(&self, source: &Source, unit_types: &UnitTypes) -> Result<Scenario, AssetError> {
         let check = Check {
             source,
             prefix: String::new(),

@@ -1,13 +1,9 @@
-//! Scenario files (`scenarios/*.toml`): map, armies, episode rules, and the settings the
+//! The scenario the simulator plays: map, armies, episode rules, and the settings the
 //! environment layer reads (camera, screen, step_mul, reward, features).
-
-use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::file::ScenarioFile;
-use super::source::{AssetError, Source};
-use super::unit_types::{UnitType, UnitTypes};
+use super::unit_types::UnitType;
 
 /// Serialize: its bytes are what [`crate::recording::scenario_hash`] hashes.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -142,20 +138,6 @@ pub struct FeatureConfig {
 }
 
 impl Scenario {
-    /// Loads a scenario file; unit type names are looked up in `unit_types`.
-    pub fn load(path: &Path, unit_types: &UnitTypes) -> Result<Self, AssetError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| Source::new(&file, "").file_error("-", format!("cannot read: {e}")))?;
-        Self::parse(&file, &text, unit_types)
-    }
-
-    pub fn parse(file: &str, text: &str, unit_types: &UnitTypes) -> Result<Self, AssetError> {
-        let source = Source::new(file, text);
-        let raw: ScenarioFile = source.parse()?;
-        raw.validate(&source, unit_types)
-    }
-
     pub fn time_limit_loops(&self) -> u32 {
         (self.time_limit_s * crate::sim::GAME_LOOPS_PER_SECOND).round() as u32
     }

@@ -7,7 +7,6 @@ mod presets;
 
 use serde::{Deserialize, Serialize};
 
-use super::replay::PriorityConfig;
 use crate::scenario::Scenario;
 pub use presets::PRESETS;
 
@@ -147,6 +146,27 @@ pub struct ReplayConfig {
     pub alpha: f64,
     pub beta_start: f64,
     pub priority_epsilon: f64,
+}
+
+/// Prioritized replay's exponents, from [`ReplayConfig`].
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub(crate) struct PriorityConfig {
+    /// P(i) = p_i^alpha / sum p^alpha.
+    pub alpha: f64,
+    /// Importance-weight exponent at the start of training, annealed to 1 at the end.
+    pub beta_start: f64,
+    /// Added to every |TD| so no transition's priority reaches zero.
+    pub epsilon: f64,
+}
+
+impl Default for PriorityConfig {
+    fn default() -> Self {
+        Self {
+            alpha: 0.6,
+            beta_start: 0.4,
+            epsilon: 1e-6,
+        }
+    }
 }
 
 impl ReplayConfig {

@@ -11,6 +11,7 @@ use std::sync::Arc;
 use rand::{Rng, RngExt};
 
 use super::action::ComponentAction;
+use super::config::PriorityConfig;
 use crate::env::SparseState;
 pub(crate) use nstep::NStepBuffer;
 use sum_tree::SumTree;
@@ -25,26 +26,6 @@ pub struct Transition {
     /// Functions available in `next_state`, one bit per `FunctionId::ALL` index.
     pub next_available: u8,
     pub terminal: bool,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub(crate) struct PriorityConfig {
-    /// P(i) = p_i^alpha / sum p^alpha.
-    pub alpha: f64,
-    /// Importance-weight exponent at the start of training, annealed to 1 at the end.
-    pub beta_start: f64,
-    /// Added to every |TD| so no transition's priority reaches zero.
-    pub epsilon: f64,
-}
-
-impl Default for PriorityConfig {
-    fn default() -> Self {
-        Self {
-            alpha: 0.6,
-            beta_start: 0.4,
-            epsilon: 1e-6,
-        }
-    }
 }
 
 /// A sampled batch: indices into the memory and their importance weights.

@@ -5,8 +5,9 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use super::{PriorityConfig, ReplayMemory, Transition};
+use super::{ReplayMemory, Transition};
 use crate::agent::action::ComponentAction;
+use crate::agent::config::PriorityConfig;
 use crate::env::SparseState;
 
 /// A stored transition with its states as indices into the snapshot's state list.
