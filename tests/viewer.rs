@@ -167,7 +167,6 @@ fn screenshot_shows_units_background_and_damage() {
         full as f32 >= width - 1.0,
         "a full bar: {full} of {width} pixels"
     );
-    drop(driver);
 
     // Three agent steps (24 game loops): both have fired.
     for _ in 0..3 {

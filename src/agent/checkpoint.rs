@@ -183,7 +183,7 @@ pub enum Resumed {
     AlreadyFinished(CheckpointInfo),
     /// The run went on to its end (its trainer), or only its final evaluation was missing
     /// and ran (no trainer); then the evaluation's rows.
-    Completed(Option<Trainer>, Vec<EvalRow>),
+    Completed(Option<Box<Trainer>>, Vec<EvalRow>),
 }
 
 /// Brings the run in `options.out` to its end: from its last checkpoint; from the start
@@ -203,11 +203,11 @@ pub fn resume(options: TrainOptions, progress: &indicatif::ProgressBar) -> anyho
         }
         Some(_) => {
             let (trainer, rows) = Trainer::restore(options)?.run(progress)?;
-            Ok(Resumed::Completed(Some(trainer), rows))
+            Ok(Resumed::Completed(Some(Box::new(trainer)), rows))
         }
         None => {
             let (trainer, rows) = Trainer::new(options)?.run(progress)?;
-            Ok(Resumed::Completed(Some(trainer), rows))
+            Ok(Resumed::Completed(Some(Box::new(trainer)), rows))
         }
     }
 }

@@ -318,11 +318,10 @@ mod tests {
             let loss = values(loss)[0];
             assert!(
                 close(loss, expected_loss, 1e-5),
-                "{}: loss {loss} vs {expected_loss}",
-                formula.name()
+                "{formula:?}: loss {loss} vs {expected_loss}"
             );
             for (a, b) in values(td).iter().zip(&expected_td) {
-                assert!(close(*a, *b, 1e-5), "{}: td {a} vs {b}", formula.name());
+                assert!(close(*a, *b, 1e-5), "{formula:?}: td {a} vs {b}");
             }
         }
     }

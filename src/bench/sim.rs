@@ -186,7 +186,7 @@ impl BarePhysics {
         for _ in 0..loops {
             run_game_loop(self.app.world_mut());
             self.loops += 1;
-            if self.loops % self.episode_loops == 0 {
+            if self.loops.is_multiple_of(self.episode_loops) {
                 self.respawn();
             }
         }

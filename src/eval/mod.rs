@@ -23,7 +23,7 @@ pub use compare::{Comparison, ReferenceTable};
 pub const LANES: usize = 16;
 
 /// Players get seeds of their own, apart from the environments'.
-const PLAYER_SALT: u64 = 0x5EED_0F_9A7E5;
+const PLAYER_SALT: u64 = 0x05EE_D0F9_A7E5;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EvalRow {

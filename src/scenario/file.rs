@@ -6,7 +6,7 @@ use std::path::Path;
 use serde::Deserialize;
 use toml::Spanned;
 
-use super::scenario::*;
+use super::definition::*;
 use super::source::{AssetError, Source};
 use super::unit_types::{Check, UnitTypes};
 use crate::sim::spawn;

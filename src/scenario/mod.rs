@@ -1,17 +1,17 @@
 //! Asset files: unit types and scenarios, loaded and validated with precise errors.
 //!
-//! - `scenario`: the [`Scenario`] the simulator plays; `file`: its TOML form and the checks
+//! - `definition`: the [`Scenario`] the simulator plays; `file`: its TOML form and the checks
 //!   that name file, line and field; `shipped`: the embedded scenarios, and how an argument
 //!   names one;
 //! - `unit_types`: [`UnitTypes`], SC2's unit statistics; `source`: error positions.
 
+mod definition;
 mod file;
-mod scenario;
 mod shipped;
 pub(crate) mod source;
 mod unit_types;
 
-pub use scenario::{
+pub use definition::{
     Army, Count, FeatureConfig, Mechanic, Mechanics, RewardConfig, RewardFormula, Scenario,
     SpawnConfig,
 };

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use super::scenario::Scenario;
+use super::definition::Scenario;
 use super::source::AssetError;
 use super::unit_types::UnitTypes;
 

@@ -211,7 +211,7 @@ fn around(me: &Body, blocker: &Body, heading: Vec2) -> Vec2 {
     let clockwise = if side.abs() > 1e-3 {
         side > 0.0
     } else {
-        me.rank % 2 == 0
+        me.rank.is_multiple_of(2)
     };
     if clockwise {
         Vec2::new(normal.y, -normal.x)

@@ -15,7 +15,8 @@ pub enum Pilot {
     Model {
         name: String,
         model: Box<Model>,
-        policy: Policy,
+        /// Boxed: a policy is large beside the other variants.
+        policy: Box<Policy>,
     },
     /// Per episode, the recorded actions.
     Replay(Vec<Vec<Action>>),
@@ -36,7 +37,7 @@ impl Pilot {
         Ok(Pilot::Model {
             name,
             model: Box::new(model),
-            policy,
+            policy: Box::new(policy),
         })
     }
 
@@ -54,7 +55,7 @@ impl Pilot {
         match self {
             Pilot::Model { model, policy, .. } => {
                 let adapted = model.adapt(scenario)?;
-                *policy = model.policy(&adapted);
+                **policy = model.policy(&adapted);
                 Ok(adapted)
             }
             _ => Ok(scenario.clone()),

@@ -88,7 +88,8 @@ pub struct ConvBlock {
     pub kernels: Vec<usize>,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+/// Named in files by serde (snake_case), and only there.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum LossFormula {
     /// y = r + gamma * mean of the next action's used components' target values;
@@ -98,16 +99,6 @@ pub enum LossFormula {
     AvgYComparedToAvgPrediction,
     /// y_d = r + gamma * q'_d per component; loss = sum over used of Huber(w (y_d - Q_d)).
     PairwiseComponentComparison,
-}
-
-impl LossFormula {
-    pub fn name(self) -> &'static str {
-        match self {
-            LossFormula::AvgYComparedToComponents => "avg_y_compared_to_components",
-            LossFormula::AvgYComparedToAvgPrediction => "avg_y_compared_to_avg_prediction",
-            LossFormula::PairwiseComponentComparison => "pairwise_component_comparison",
-        }
-    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -272,7 +263,8 @@ impl TrainConfig {
                 "batch_size, train_every and target_update must be positive",
             );
         }
-        if !(l.learning_rate > 0.0) || !(0.0..=1.0).contains(&l.discount) {
+        if l.learning_rate.is_nan() || l.learning_rate <= 0.0 || !(0.0..=1.0).contains(&l.discount)
+        {
             return fail(
                 "learning",
                 "learning_rate must be > 0 and discount in 0..=1",

@@ -220,7 +220,7 @@ mod tests {
         for (&i, &w) in sample.indices.iter().zip(&sample.weights) {
             assert!(close(w, (raw(i) / max) as f32, 1e-5), "weight of {i}");
         }
-        assert!(sample.weights.iter().any(|&w| w == 1.0));
+        assert!(sample.weights.contains(&1.0));
         assert!(sample.weights.iter().all(|&w| w > 0.0 && w <= 1.0));
     }
 
