@@ -136,12 +136,10 @@ pub struct CurriculumSpec {
     pub selection_episodes: u32,
     #[serde(rename = "stage")]
     pub stages: Spanned<Vec<StageSpec>>,
+    // The training settings every stage shares, as a run's (see [`RunSpec`]).
     pub preset: Option<Spanned<String>>,
     pub loss: Option<LossFormula>,
-    /// Values laid over the preset, shaped like a run's `config.toml` `train` table.
     pub config: Option<Spanned<toml::Table>>,
-    /// Give every scenario the feature layers of this scenario, so that one network can
-    /// take scenarios of different unit types (e.g. Marines, then Stalkers).
     pub features_from: Option<String>,
 }
 

@@ -88,6 +88,16 @@ pub struct ConvBlock {
     pub kernels: Vec<usize>,
 }
 
+impl ConvBlock {
+    /// A block of parallel convolutions, `filters` each, one per kernel size.
+    pub fn new(filters: usize, kernels: &[usize]) -> Self {
+        Self {
+            filters,
+            kernels: kernels.to_vec(),
+        }
+    }
+}
+
 /// Named in files by serde (snake_case), and only there.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

@@ -15,18 +15,9 @@ impl TrainConfig {
             network: NetworkConfig {
                 screen_size: 84,
                 trunk: vec![
-                    ConvBlock {
-                        filters: 16,
-                        kernels: vec![7, 5, 3],
-                    },
-                    ConvBlock {
-                        filters: 32,
-                        kernels: vec![5, 3],
-                    },
-                    ConvBlock {
-                        filters: 32,
-                        kernels: vec![3],
-                    },
+                    ConvBlock::new(16, &[7, 5, 3]),
+                    ConvBlock::new(32, &[5, 3]),
+                    ConvBlock::new(32, &[3]),
                 ],
                 screen_filters: 32,
                 pool: 3,
@@ -103,16 +94,7 @@ impl TrainConfig {
         let mut config = Self::reference();
         config.network = NetworkConfig {
             screen_size: 12,
-            trunk: vec![
-                ConvBlock {
-                    filters: 4,
-                    kernels: vec![5, 3],
-                },
-                ConvBlock {
-                    filters: 8,
-                    kernels: vec![3],
-                },
-            ],
+            trunk: vec![ConvBlock::new(4, &[5, 3]), ConvBlock::new(8, &[3])],
             screen_filters: 4,
             pool: 2,
             dense: vec![64],
@@ -135,7 +117,6 @@ impl TrainConfig {
         network.trunk[0].filters = 2;
         network.trunk[1].filters = 4;
         network.dense = vec![32];
-        config.learning.batch_size = 32;
         config.learning.target_update = 500;
         config.learning.learning_starts = 500;
         config.replay.capacity = 20_000;
