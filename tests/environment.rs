@@ -369,6 +369,38 @@ fn last_step_then_a_new_episode() {
     );
 }
 
+/// An environment redraws each observation into the buffers of the one before; over
+/// battles (units moving, selected, hurt and dying) and episode boundaries every redrawn
+/// observation equals one drawn from scratch, whether the player keeps its observations
+/// (no buffer to reuse) or lets them go.
+#[test]
+fn redrawn_observations_equal_fresh_ones() {
+    for keep in [false, true] {
+        let mut env = Env::new(scenario("8m"), 4);
+        let camera = *env.camera();
+        let mut player = Scripted::Ra.player(2);
+        let mut step = env.reset();
+        let mut kept = Vec::new();
+        let mut episodes = 0;
+        while episodes < 2 {
+            let obs = step.observation.clone();
+            let pixels = PixelMap::rasterise(&camera, &obs.units);
+            assert_eq!(obs.pixels, pixels);
+            assert_eq!(obs.feature_screen, feature_layers(&pixels, &obs.units));
+            let own = obs.units.iter().filter(|u| u.side == Side::Player).count() as u32;
+            assert_eq!(
+                (obs.own_units, obs.enemy_units),
+                (own, obs.units.len() as u32 - own)
+            );
+            episodes += u32::from(step.last());
+            step = env.step(&player.act(&obs)).unwrap();
+            if keep {
+                kept.push(obs);
+            }
+        }
+    }
+}
+
 /// Checks every pixel's channels against the layers, independently of the implementation.
 fn check_tensor(obs: &Observation, s: &Scenario, expected_channels: usize) {
     let config = &s.features;

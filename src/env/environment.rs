@@ -7,7 +7,9 @@ use rand_pcg::Pcg64Mcg;
 use super::action::{Action, ActionError, FunctionId, Point};
 use super::features::CompactState;
 use super::reward::RewardScale;
-use super::screen::{Camera, Layer, PixelMap, feature_layers};
+use super::screen::{
+    Camera, Layer, PixelMap, clear_feature_layers, draw_feature_layers, feature_layers,
+};
 use crate::scenario::{FeatureConfig, Scenario};
 use crate::sim::{EpisodeStatus, Order, Outcome, Side, Simulation, UnitState};
 
@@ -57,27 +59,46 @@ impl Observation {
     fn new(camera: &Camera, units: Vec<UnitState>, game_loop: u32) -> Self {
         let pixels = PixelMap::rasterise(camera, &units);
         let feature_screen = feature_layers(&pixels, &units);
-        let own_units = units.iter().filter(|u| u.side == Side::Player).count() as u32;
-        let enemy_units = units.len() as u32 - own_units;
-        let any_selected = units.iter().any(|u| u.side == Side::Player && u.selected);
-        let available_actions = FunctionId::ALL
-            .into_iter()
-            .filter(|f| match f {
+        let mut observation = Self {
+            size: camera.size,
+            feature_screen,
+            available_actions: Vec::with_capacity(FunctionId::ALL.len()),
+            game_loop,
+            own_units: 0,
+            enemy_units: 0,
+            units,
+            pixels,
+        };
+        observation.count_units();
+        observation
+    }
+
+    /// The observation of `units` in place of this one's (same camera), reusing its
+    /// buffers: the same value as [`new`](Self::new) at a fraction of the work.
+    fn redraw(&mut self, camera: &Camera, units: Vec<UnitState>, game_loop: u32) {
+        clear_feature_layers(&self.pixels, &mut self.feature_screen);
+        self.pixels.redraw(camera, &units);
+        draw_feature_layers(&self.pixels, &units, &mut self.feature_screen);
+        self.units = units;
+        self.game_loop = game_loop;
+        self.count_units();
+    }
+
+    fn count_units(&mut self) {
+        let own_units = self.units.iter().filter(|u| u.side == Side::Player).count() as u32;
+        let any_selected = self
+            .units
+            .iter()
+            .any(|u| u.side == Side::Player && u.selected);
+        self.own_units = own_units;
+        self.enemy_units = self.units.len() as u32 - own_units;
+        self.available_actions.clear();
+        self.available_actions
+            .extend(FunctionId::ALL.into_iter().filter(|f| match f {
                 FunctionId::NoOp | FunctionId::SelectRect => true,
                 FunctionId::SelectArmy => own_units > 0,
                 FunctionId::AttackScreen | FunctionId::MoveScreen => any_selected,
-            })
-            .collect();
-        Self {
-            size: camera.size,
-            feature_screen,
-            available_actions,
-            game_loop,
-            own_units,
-            enemy_units,
-            units,
-            pixels,
-        }
+            }));
     }
 
     pub fn layer(&self, layer: Layer) -> &[u16] {
@@ -124,6 +145,8 @@ pub struct Env {
     scale: RewardScale,
     step_mul: u32,
     observation: Arc<Observation>,
+    /// The observation before, redrawn as the next one once its last holder lets go.
+    spare: Option<Arc<Observation>>,
     /// Army value (normalised) at the last observation.
     value: f32,
     /// The last step returned was `Last`: the next one starts an episode.
@@ -151,6 +174,7 @@ impl Env {
             scale,
             step_mul,
             observation,
+            spare: None,
             value,
             episode_over: false,
             fresh: true,
@@ -256,11 +280,16 @@ impl Env {
 
     fn observe(&mut self) {
         let units = self.sim.units();
-        self.observation = Arc::new(Observation::new(
-            &self.camera,
-            units,
-            self.sim.episode().game_loop,
-        ));
+        let game_loop = self.sim.episode().game_loop;
+        let mut spare = self.spare.take();
+        let next = match spare.as_mut().and_then(Arc::get_mut) {
+            Some(observation) => {
+                observation.redraw(&self.camera, units, game_loop);
+                spare.expect("redrawn above")
+            }
+            None => Arc::new(Observation::new(&self.camera, units, game_loop)),
+        };
+        self.spare = Some(std::mem::replace(&mut self.observation, next));
     }
 
     pub fn validate(&self, action: &Action) -> Result<(), ActionError> {

@@ -100,10 +100,28 @@ pub const NO_UNIT: u16 = u16::MAX;
 
 impl PixelMap {
     pub fn rasterise(camera: &Camera, units: &[UnitState]) -> Self {
+        let mut map = Self {
+            size: camera.size,
+            owner: vec![NO_UNIT; camera.size * camera.size],
+            covered: Vec::new(),
+        };
+        map.redraw(camera, units);
+        map
+    }
+
+    /// Rasterises `units` into this map again (same camera), resetting only the cells
+    /// the last drawing covered: an environment redraws every step, and a battle covers
+    /// a few percent of the screen.
+    pub fn redraw(&mut self, camera: &Camera, units: &[UnitState]) {
         let size = camera.size;
-        let mut owner = vec![NO_UNIT; size * size];
-        let mut best = vec![f32::INFINITY; size * size];
-        let mut covered = Vec::new();
+        assert_eq!(
+            self.size, size,
+            "a pixel map is redrawn with its own camera"
+        );
+        for &cell in &self.covered {
+            self.owner[cell as usize] = NO_UNIT;
+        }
+        self.covered.clear();
         let k = camera.size as f32 / camera.width;
         for (i, unit) in units.iter().enumerate() {
             let (cx, cy) = camera.world_to_pixel(unit.position);
@@ -111,23 +129,22 @@ impl PixelMap {
             let r2 = unit.radius * unit.radius;
             for y in (cy - reach).max(0)..=(cy + reach).min(size as i32 - 1) {
                 for x in (cx - reach).max(0)..=(cx + reach).min(size as i32 - 1) {
-                    let d2 = camera
-                        .pixel_centre(x as usize, y as usize)
-                        .distance_squared(unit.position);
+                    let centre = camera.pixel_centre(x as usize, y as usize);
+                    let d2 = centre.distance_squared(unit.position);
                     let covers = d2 <= r2 || (x, y) == (cx, cy);
                     let cell = y as usize * size + x as usize;
-                    if covers && d2 < best[cell] {
-                        best[cell] = d2;
-                        owner[cell] = i as u16;
-                        covered.push(cell as u32);
+                    // The nearest centre wins: the owner's distance is computed again
+                    // (the same expression, so the same value) rather than stored.
+                    let best = match self.owner[cell] {
+                        NO_UNIT => f32::INFINITY,
+                        owner => centre.distance_squared(units[owner as usize].position),
+                    };
+                    if covers && d2 < best {
+                        self.owner[cell] = i as u16;
+                        self.covered.push(cell as u32);
                     }
                 }
             }
-        }
-        Self {
-            size,
-            owner,
-            covered,
         }
     }
 
@@ -145,10 +162,16 @@ impl PixelMap {
     }
 }
 
-/// Fills the layers (layer-major, row-major `(y, x)`) from the pixel map.
+/// The layers (layer-major, row-major `(y, x)`) of the pixel map.
 pub fn feature_layers(map: &PixelMap, units: &[UnitState]) -> Vec<u16> {
+    let mut layers = vec![0u16; Layer::ALL.len() * map.size * map.size];
+    draw_feature_layers(map, units, &mut layers);
+    layers
+}
+
+/// Writes the units' values into the cells `map` covers (the others are left alone).
+pub fn draw_feature_layers(map: &PixelMap, units: &[UnitState], layers: &mut [u16]) {
     let cells = map.size * map.size;
-    let mut layers = vec![0u16; Layer::ALL.len() * cells];
     for (cell, owner) in map.covered() {
         let u = &units[owner];
         let ratio = |v: f32, max: f32| {
@@ -176,7 +199,17 @@ pub fn feature_layers(map: &PixelMap, units: &[UnitState]) -> Vec<u16> {
             layers[layer * cells + cell] = value;
         }
     }
-    layers
+}
+
+/// Zeroes, in every layer, the cells `map` covers: with [`draw_feature_layers`] after a
+/// [`PixelMap::redraw`], layers are redrawn at the cost of the units' pixels alone.
+pub fn clear_feature_layers(map: &PixelMap, layers: &mut [u16]) {
+    let cells = map.size * map.size;
+    for (cell, _) in map.covered() {
+        for layer in 0..Layer::ALL.len() {
+            layers[layer * cells + cell] = 0;
+        }
+    }
 }
 
 /// Hit or shield points as SC2 shows them: whole numbers, a living unit never at 0.
