@@ -18,7 +18,12 @@ impl Plugin for CombatPlugin {
     fn build(&self, app: &mut App) {
         app.init_resource::<HitLog>()
             .add_systems(GameLoop, fire_weapons.in_set(GameLoopSet::Weapons))
-            .add_systems(GameLoop, remove_dead.in_set(GameLoopSet::Deaths));
+            .add_systems(
+                GameLoop,
+                // Despawning goes through commands, whose flush costs a loop as much as
+                // a system: run only when there is someone to remove.
+                remove_dead.run_if(any_dead).in_set(GameLoopSet::Deaths),
+            );
     }
 }
 
@@ -129,6 +134,10 @@ fn fire_weapons(
             damage: to_shields + to_health,
         });
     }
+}
+
+fn any_dead(units: Query<&Health>) -> bool {
+    units.iter().any(|health| health.current <= 0.0)
 }
 
 fn remove_dead(mut commands: Commands, units: Query<(Entity, &Health)>) {

@@ -121,19 +121,32 @@ pub struct LastDamaged(pub Option<u32>);
 /// ids are recycled from the episodes before, and an episode must play the same in a new
 /// simulation as in one that played others (a resumed training run relies on it).
 #[derive(Debug, Default)]
-pub struct EntityIndex(Vec<(Entity, u32)>);
+pub struct EntityIndex {
+    /// By entity index (ids are small and dense): the entity there and its place.
+    slots: Vec<Option<(Entity, u32)>>,
+    /// The slots in use, to empty them again.
+    used: Vec<usize>,
+}
 
 impl EntityIndex {
     pub fn rebuild(&mut self, entities: impl Iterator<Item = Entity>) {
-        self.0.clear();
-        self.0.extend(entities.zip(0..));
-        self.0.sort_unstable_by_key(|(entity, _)| *entity);
+        for slot in self.used.drain(..) {
+            self.slots[slot] = None;
+        }
+        for (entity, place) in entities.zip(0..) {
+            let slot = entity.index_u32() as usize;
+            if slot >= self.slots.len() {
+                self.slots.resize(slot + 1, None);
+            }
+            self.slots[slot] = Some((entity, place));
+            self.used.push(slot);
+        }
     }
 
     pub fn get(&self, entity: Entity) -> Option<usize> {
-        self.0
-            .binary_search_by_key(&entity, |(e, _)| *e)
-            .ok()
-            .map(|i| self.0[i].1 as usize)
+        match self.slots.get(entity.index_u32() as usize) {
+            Some(Some((e, place))) if *e == entity => Some(*place as usize),
+            _ => None,
+        }
     }
 }

@@ -52,10 +52,17 @@ impl Plugin for PhysicsPlugin {
             GameLoop,
             (
                 (
-                    place_new_bodies,
                     rapier_systems::sync_removals,
-                    rapier_systems::init_rigid_bodies,
-                    rapier_systems::init_colliders,
+                    // Bodies are created at an episode's start (or with a hand-placed
+                    // unit): the systems that create them run only then, which spares
+                    // every other loop their command flushes.
+                    (
+                        place_new_bodies,
+                        rapier_systems::init_rigid_bodies,
+                        rapier_systems::init_colliders,
+                    )
+                        .chain()
+                        .run_if(bodies_to_create),
                     push_to_rapier,
                 )
                     .chain()
@@ -125,6 +132,19 @@ fn fresh_physics_world(
     }
 }
 
+/// A body or collider that rapier does not have yet.
+fn bodies_to_create(
+    new: Query<
+        (),
+        Or<(
+            (With<RigidBody>, Without<RapierRigidBodyHandle>),
+            (With<Collider>, Without<RapierColliderHandle>),
+        )>,
+    >,
+) -> bool {
+    !new.is_empty()
+}
+
 /// rapier creates a body where its `GlobalTransform` says; nothing else here reads it.
 fn place_new_bodies(mut bodies: Query<(&Transform, &mut GlobalTransform), Added<RigidBody>>) {
     for (transform, mut global) in &mut bodies {
@@ -139,13 +159,24 @@ fn push_to_rapier(
     units: Query<(&RapierRigidBodyHandle, &Velocity, Option<Ref<Dominance>>)>,
 ) {
     for (handle, velocity, dominance) in &units {
-        let Some(body) = rigid_bodies.bodies.get_mut(handle.0) else {
+        // `get_mut` marks a body modified, and rapier then revisits it before the step:
+        // only bodies that change are taken mutably.
+        let Some(body) = rigid_bodies.bodies.get(handle.0) else {
             continue;
         };
-        if body.linvel() != velocity.linear {
+        let new_velocity = body.linvel() != velocity.linear;
+        let new_dominance = dominance.filter(|d| d.is_changed());
+        if !new_velocity && new_dominance.is_none() {
+            continue;
+        }
+        let body = rigid_bodies
+            .bodies
+            .get_mut(handle.0)
+            .expect("the body was just read");
+        if new_velocity {
             body.set_linvel(velocity.linear, true);
         }
-        if let Some(dominance) = dominance.filter(|d| d.is_changed()) {
+        if let Some(dominance) = new_dominance {
             body.set_dominance_group(dominance.groups);
         }
     }
