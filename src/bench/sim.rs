@@ -17,8 +17,8 @@ use serde::Serialize;
 use crate::scenario::Scenario;
 use crate::sim::spawn::{self, Layout};
 use crate::sim::{
-    ActiveScenario, EpisodeStart, GameLoop, GameLoopPlugin, GameLoopSet, PhysicsPlugin, SimRng,
-    Simulation, despawn_all, run_game_loop, start_headless,
+    ActiveScenario, EpisodeStart, GameLoop, GameLoopPlugin, GameLoopRunner, GameLoopSet,
+    PhysicsPlugin, SimRng, Simulation, despawn_all, start_headless,
 };
 
 #[derive(Debug, Clone, Serialize)]
@@ -115,6 +115,7 @@ fn count_loops(duration: Duration, step_mul: u32, mut agent_step: impl FnMut()) 
 
 struct BarePhysics {
     app: App,
+    game_loop: GameLoopRunner,
     scenario: Arc<Scenario>,
     loops: u32,
     episode_loops: u32,
@@ -138,8 +139,10 @@ impl BarePhysics {
             .add_plugins((GameLoopPlugin, PhysicsPlugin))
             .add_systems(GameLoop, steer_bare.in_set(GameLoopSet::Movement));
         start_headless(&mut app);
+        let game_loop = GameLoopRunner::take(app.world_mut());
         let mut bare = Self {
             app,
+            game_loop,
             scenario,
             loops: 0,
             episode_loops,
@@ -184,7 +187,7 @@ impl BarePhysics {
 
     fn advance(&mut self, loops: u32) {
         for _ in 0..loops {
-            run_game_loop(self.app.world_mut());
+            self.game_loop.run(self.app.world_mut());
             self.loops += 1;
             if self.loops.is_multiple_of(self.episode_loops) {
                 self.respawn();

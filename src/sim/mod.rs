@@ -88,11 +88,26 @@ pub fn start_headless(app: &mut App) {
     app.update();
 }
 
-/// One game loop, plus the tracker upkeep that `App::update` would otherwise do (keeps
-/// change detection and removal buffers bounded).
-pub fn run_game_loop(world: &mut World) {
-    world.run_schedule(GameLoop);
-    world.clear_trackers();
+/// The [`GameLoop`] schedule, taken out of the world's `Schedules` once: running it from
+/// there (take it out, run, put it back, by label) cost every loop as much as a system.
+pub struct GameLoopRunner(Schedule);
+
+impl GameLoopRunner {
+    pub fn take(world: &mut World) -> Self {
+        Self(
+            world
+                .resource_mut::<Schedules>()
+                .remove(GameLoop)
+                .expect("GameLoopPlugin creates the schedule"),
+        )
+    }
+
+    /// One game loop, plus the tracker upkeep that `App::update` would otherwise do
+    /// (keeps change detection and removal buffers bounded).
+    pub fn run(&mut self, world: &mut World) {
+        self.0.run(world);
+        world.clear_trackers();
+    }
 }
 
 /// Despawns every entity matching the filter `F` (e.g. `With<Side>`: every unit).

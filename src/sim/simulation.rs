@@ -14,7 +14,7 @@ use bevy_rapier2d::plugin::context::RapierRigidBodySet;
 use super::episode::{ActiveScenario, EpisodeState, EpisodeStatus, SimRng, unit_bundle};
 use super::orders::group_goals_on_map;
 use super::{
-    BuiltInOpponentPlugin, EpisodeStart, SimulationPlugins, despawn_all, run_game_loop,
+    BuiltInOpponentPlugin, EpisodeStart, GameLoopRunner, SimulationPlugins, despawn_all,
     start_headless,
 };
 use crate::scenario::{Scenario, UnitType};
@@ -81,6 +81,7 @@ type UnitQuery = (
 /// runner is not `Send`: a simulation can then move to whichever thread steps it.
 pub struct Simulation {
     world: World,
+    game_loop: GameLoopRunner,
     units: QueryState<UnitQuery>,
     scenario: Arc<Scenario>,
     /// The random stream as the current episode started: with it and the episode's
@@ -104,10 +105,12 @@ impl Simulation {
         }
         start_headless(&mut app);
         let mut world = std::mem::take(app.world_mut());
+        let game_loop = GameLoopRunner::take(&mut world);
         let units = world.query::<UnitQuery>();
         let episode_rng = world.resource::<SimRng>().0.clone();
         let mut sim = Self {
             world,
+            game_loop,
             units,
             scenario,
             episode_rng,
@@ -156,7 +159,7 @@ impl Simulation {
             self.reset();
         }
         for _ in 0..loops {
-            run_game_loop(&mut self.world);
+            self.game_loop.run(&mut self.world);
             after_loop(self);
             if self.status() != EpisodeStatus::Running {
                 break;
