@@ -3,8 +3,8 @@
 
 use bevy::math::Vec2;
 use bevy::prelude::*;
-use bevy_rapier2d::plugin::PhysicsSet;
 use bevy_rapier2d::plugin::systems as rapier_systems;
+use bevy_rapier2d::plugin::{PhysicsSet, SimulationToRenderTime};
 use bevy_rapier2d::prelude::*;
 use bevy_rapier2d::rapier::dynamics::{CCDSolver, IslandManager};
 use bevy_rapier2d::rapier::geometry::{BroadPhaseBvh, BvhOptimizationStrategy, NarrowPhase};
@@ -47,7 +47,8 @@ impl Plugin for PhysicsPlugin {
         // bevy_rapier's generic sync (every transform, scale, mass and property change of
         // every body, in both directions) cost more than a third of a game loop here.
         // Units only ever change their velocity and dominance, and only their position
-        // comes back: a lean two-way sync does that, bevy_rapier does the rest.
+        // comes back: a lean two-way sync around the step does that, bevy_rapier creates
+        // and removes bodies.
         app.add_systems(
             GameLoop,
             (
@@ -63,12 +64,10 @@ impl Plugin for PhysicsPlugin {
                     )
                         .chain()
                         .run_if(bodies_to_create),
-                    push_to_rapier,
                 )
                     .chain()
                     .in_set(PhysicsSet::SyncBackend),
-                rapier_systems::step_simulation::<NoUserData>.in_set(PhysicsSet::StepSimulation),
-                pull_from_rapier.in_set(PhysicsSet::Writeback),
+                step_physics.in_set(PhysicsSet::StepSimulation),
             ),
         );
         app.add_systems(
@@ -152,13 +151,36 @@ fn place_new_bodies(mut bodies: Query<(&Transform, &mut GlobalTransform), Added<
     }
 }
 
-/// The velocity a unit wants (set by the movement phase) and whether it holds its ground.
-/// Pushed every loop: contacts change a body's velocity during a step, the wish stands.
-fn push_to_rapier(
-    mut rigid_bodies: Single<&mut RapierRigidBodySet>,
-    units: Query<(&RapierRigidBodyHandle, &Velocity, Option<Ref<Dominance>>)>,
+type RapierContext<'a> = (
+    &'a mut RapierContextSimulation,
+    &'a mut RapierContextColliders,
+    &'a mut RapierContextJoints,
+    &'a mut RapierRigidBodySet,
+    &'a RapierConfiguration,
+    &'a mut SimulationToRenderTime,
+);
+
+/// One rapier step with the units' wishes pushed before and their positions pulled
+/// after, in one system (three systems cost a loop more than the sync itself).
+///
+/// Pushed: the velocity a unit wants (set by the movement phase) and whether it holds
+/// its ground, every loop, because contacts change a body's velocity during a step and
+/// the wish stands. Pulled: positions, written only where they changed (so that change
+/// detection means something). A unit's centre never leaves the map: a crowd pressing
+/// into an edge can squeeze a body deeper into the wall than one solver iteration undoes
+/// (the action fuzzer found a Stalker's centre 0.11 beyond the edge on 32s), so it is put
+/// back on it.
+fn step_physics(
+    context: Single<RapierContext>,
+    timestep_mode: Res<TimestepMode>,
+    time: Res<Time>,
+    scenario: Res<ActiveScenario>,
+    wishes: Query<(&RapierRigidBodyHandle, &Velocity, Option<Ref<Dominance>>)>,
+    mut units: Query<(&RapierRigidBodyHandle, &mut Transform)>,
 ) {
-    for (handle, velocity, dominance) in &units {
+    let (mut simulation, mut colliders, mut joints, mut rigid_bodies, config, mut render_time) =
+        context.into_inner();
+    for (handle, velocity, dominance) in &wishes {
         // `get_mut` marks a body modified, and rapier then revisits it before the step:
         // only bodies that change are taken mutably.
         let Some(body) = rigid_bodies.bodies.get(handle.0) else {
@@ -180,17 +202,22 @@ fn push_to_rapier(
             body.set_dominance_group(dominance.groups);
         }
     }
-}
 
-/// Positions after the step, written only where they changed (so that change detection
-/// means something). A unit's centre never leaves the map: a crowd pressing into an edge
-/// can squeeze a body deeper into the wall than one solver iteration undoes (the action
-/// fuzzer found a Stalker's centre 0.11 beyond the edge on 32s), so it is put back on it.
-fn pull_from_rapier(
-    mut rigid_bodies: Single<&mut RapierRigidBodySet>,
-    scenario: Res<ActiveScenario>,
-    mut units: Query<(&RapierRigidBodyHandle, &mut Transform)>,
-) {
+    // What bevy_rapier's step system does, without its event queue (no collider asks
+    // for events) and with no physics hooks (no collider asks for them either).
+    simulation.step_simulation(
+        &mut colliders,
+        &mut joints,
+        &mut rigid_bodies,
+        config.gravity,
+        *timestep_mode,
+        None,
+        &(),
+        &time,
+        &mut render_time,
+        None,
+    );
+
     let map = Vec2::new(scenario.0.map_width, scenario.0.map_height);
     for (handle, mut transform) in &mut units {
         let Some(body) = rigid_bodies.bodies.get(handle.0) else {
