@@ -229,7 +229,7 @@ impl Recording {
 
     pub fn save(&self, path: &Path) -> anyhow::Result<()> {
         let json = serde_json::to_string(self)?;
-        crate::agent::run::write_atomic(path, json.as_bytes())
+        crate::files::write_atomic(path, json.as_bytes())
             .with_context(|| format!("writing the recording {}", path.display()))
     }
 

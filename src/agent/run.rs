@@ -1,7 +1,6 @@
 //! A run directory: the resolved configuration, checkpoints (written atomically),
 //! metrics and the final evaluation; and loading a trained model back from it.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
@@ -16,6 +15,11 @@ use super::greedy::GreedyRule;
 use super::network::QNetwork;
 use super::policy::Policy;
 use crate::scenario::{FeatureConfig, Scenario};
+
+// Atomic files are the library's, not only the agent's (recordings, reports); their
+// old home still names them.
+pub use crate::files::{PARTIAL_SUFFIX, write_atomic};
+pub(crate) use crate::files::{sync_folder, write_synced};
 
 pub const CONFIG_FILE: &str = "config.toml";
 pub const MODEL_FILE: &str = "model.bpk";
@@ -102,40 +106,6 @@ pub(crate) fn start_run_dir(
     let metrics = csv::Writer::from_path(&path)
         .with_context(|| format!("cannot write {}", path.display()))?;
     Ok((metrics, lock))
-}
-
-/// What `write_atomic` and `resume::write` name their files and folders while they are
-/// written.
-pub const PARTIAL_SUFFIX: &str = ".partial";
-
-/// Writes `bytes` to `path` so that readers see the old file or the new one, never a
-/// part: a temporary file in the same folder, flushed to disk, then renamed over.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let folder = path.parent().unwrap_or(Path::new("."));
-    let name = path.file_name().context("a file name")?.to_string_lossy();
-    let temporary = folder.join(format!(".{name}{PARTIAL_SUFFIX}"));
-    write_synced(&temporary, bytes)?;
-    std::fs::rename(&temporary, path)
-        .with_context(|| format!("cannot replace {}", path.display()))?;
-    sync_folder(folder);
-    Ok(())
-}
-
-/// Writes `bytes` to a new file at `path` and flushes it to disk.
-pub(crate) fn write_synced(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let cannot = || format!("cannot write {}", path.display());
-    let mut file = std::fs::File::create(path).with_context(cannot)?;
-    file.write_all(bytes)
-        .and_then(|()| file.sync_all())
-        .with_context(cannot)
-}
-
-/// Persists the renames in `folder`.
-pub(crate) fn sync_folder(folder: &Path) {
-    if let Ok(dir) = std::fs::File::open(folder) {
-        // Not every filesystem can sync a folder; the rename is atomic regardless.
-        let _ = dir.sync_all();
-    }
 }
 
 pub(crate) fn read(path: &Path) -> anyhow::Result<Vec<u8>> {

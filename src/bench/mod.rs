@@ -3,18 +3,23 @@
 //!
 //! - [`sim`]: simulation speed beside a bare-physics baseline.
 //! - [`env`]: environment speed, observations included.
-//! - [`train`]: training speed at a preset.
-//! - [`soak`]: resident memory over a long run.
-//! - [`checkpoint`]: a resumable checkpoint's size and write / read time.
+//! - `train`, `soak`, `checkpoint` (feature `learning`): training speed at a preset,
+//!   resident memory over a long run, a resumable checkpoint's size and write / read time.
 
+#[cfg(feature = "learning")]
 pub mod checkpoint;
 pub mod env;
 pub mod sim;
+#[cfg(feature = "learning")]
 pub mod soak;
+#[cfg(feature = "learning")]
 pub mod train;
 
+#[cfg(feature = "learning")]
 pub use checkpoint::{CheckpointReport, bench_checkpoint};
 pub use env::{EnvBenchReport, bench_env};
 pub use sim::{SimBenchReport, bench_sim};
+#[cfg(feature = "learning")]
 pub use soak::{SoakReport, resident_mib, soak_env, soak_train};
+#[cfg(feature = "learning")]
 pub use train::{TrainBenchReport, bench_train};
