@@ -674,3 +674,89 @@ fn an_episode_replays_exactly_in_a_new_env_from_its_start_rng() {
         }
     }
 }
+
+/// The observations (as bytes), rewards and step types of `player` playing `env` for
+/// `steps` steps from `first`.
+fn play(env: &mut Env, first: TimeStep, player: &mut dyn Player, steps: usize) -> Vec<(Vec<u8>, f32, StepType)> {
+    let mut step = first;
+    let mut out = vec![(step.observation.feature_bytes(), step.reward, step.step_type)];
+    for _ in 0..steps {
+        step = env.step(&player.act(&step.observation)).unwrap();
+        out.push((step.observation.feature_bytes(), step.reward, step.step_type));
+    }
+    out
+}
+
+#[test]
+fn reset_seeded_plays_as_a_fresh_env_of_that_seed() {
+    let mut fresh = Env::new(scenario("8m"), 11);
+    let first = fresh.reset();
+    let expected = play(&mut fresh, first, Scripted::Ra.player(5).as_mut(), 40);
+    // Another seed, an episode half played, then the reset with seed 11.
+    let mut env = Env::new(scenario("8m"), 3);
+    let first = env.reset();
+    let other = play(&mut env, first, Scripted::Ra.player(1).as_mut(), 25);
+    assert_ne!(other[1..], expected[1..26]);
+    let first = env.reset_seeded(11);
+    assert_eq!(play(&mut env, first, Scripted::Ra.player(5).as_mut(), 40), expected);
+}
+
+#[test]
+fn truncation_is_the_time_limit_with_both_sides_standing() {
+    // Two Marines out of each other's reach, 10 s: the time limit ends the episode.
+    let mut s = scenario("8m");
+    s.time_limit_s = 10.0;
+    let options = SimulationOptions {
+        built_in_opponent: false,
+    };
+    let mut sim = Simulation::with_options(s, 0, options);
+    sim.clear_units();
+    sim.spawn_unit(&unit("Marine"), Side::Player, Vec2::new(2.0, 8.0));
+    sim.spawn_unit(&unit("Marine"), Side::Enemy, Vec2::new(20.0, 8.0));
+    let mut env = Env::from_simulation(sim);
+    env.reset();
+    let mut step = env.step(&Action::no_op()).unwrap();
+    while !step.last() {
+        assert!(!step.truncated() && !step.terminated());
+        step = env.step(&Action::no_op()).unwrap();
+    }
+    assert!(step.truncated() && !step.terminated(), "{:?}", step.outcome);
+    assert_eq!(step.outcome, Some(Outcome::Draw));
+    // A battle fought to the end: terminated.
+    let mut env = Env::new(scenario("4m"), 1);
+    let mut step = env.reset();
+    let mut awn = Scripted::Awn.player(0);
+    while !step.last() {
+        step = env.step(&awn.act(&step.observation)).unwrap();
+    }
+    assert!(step.terminated() && !step.truncated());
+    assert!(step.observation.own_units == 0 || step.observation.enemy_units == 0);
+}
+
+#[test]
+fn feature_bytes_are_the_layers_and_players_act_on_layers_alone() {
+    let mut env = Env::new(scenario("4s"), 2);
+    let mut step = env.reset();
+    let mut awn = Scripted::Awn.player(0);
+    for _ in 0..30 {
+        let obs = step.observation.clone();
+        let bytes = obs.feature_bytes();
+        assert_eq!(bytes.len(), obs.feature_screen.len());
+        assert!(bytes.iter().zip(&obs.feature_screen).all(|(&b, &v)| u16::from(b) == v));
+        // Stalkers carry shields: the layer is not empty.
+        assert!(obs.layer(Layer::UnitShields).iter().any(|&v| v > 0));
+        let rebuilt = Observation::from_layers(
+            obs.size,
+            obs.feature_screen.clone(),
+            obs.available_actions.clone(),
+            obs.game_loop,
+            obs.own_units,
+            obs.enemy_units,
+        );
+        assert_eq!(rebuilt.unit_at(Point::new(0, 0)), None);
+        for kind in Scripted::ALL {
+            assert_eq!(kind.player(4).act(&rebuilt), kind.player(4).act(&obs), "{kind:?}");
+        }
+        step = env.step(&awn.act(&obs)).unwrap();
+    }
+}

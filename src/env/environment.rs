@@ -2,6 +2,7 @@
 
 use std::sync::Arc;
 
+use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 
 use super::action::{Action, ActionError, FunctionId, Point};
@@ -32,6 +33,18 @@ pub struct TimeStep {
 impl TimeStep {
     pub fn last(&self) -> bool {
         self.step_type == StepType::Last
+    }
+
+    /// The last step of an episode cut by the time limit, both sides still standing
+    /// (Gymnasium's `truncated`); the outcome is then decided on health + shields.
+    pub fn truncated(&self) -> bool {
+        self.last() && self.observation.own_units > 0 && self.observation.enemy_units > 0
+    }
+
+    /// The last step of an episode that ended because a side had no units left
+    /// (Gymnasium's `terminated`).
+    pub fn terminated(&self) -> bool {
+        self.last() && !self.truncated()
     }
 }
 
@@ -77,6 +90,51 @@ impl Observation {
             enemy_units,
             units,
             pixels,
+        }
+    }
+
+    /// An observation rebuilt from its feature layers alone (e.g. ones that went to Python
+    /// and back): no units, so [`unit_at`](Self::unit_at) finds none, but everything the
+    /// scripted players read (layers, available actions) is there.
+    pub fn from_layers(
+        size: usize,
+        feature_screen: Vec<u16>,
+        available_actions: Vec<FunctionId>,
+        game_loop: u32,
+        own_units: u32,
+        enemy_units: u32,
+    ) -> Self {
+        assert_eq!(
+            feature_screen.len(),
+            Layer::ALL.len() * size * size,
+            "feature_screen holds every layer"
+        );
+        Self {
+            size,
+            feature_screen,
+            available_actions,
+            game_loop,
+            own_units,
+            enemy_units,
+            units: Vec::new(),
+            pixels: PixelMap::empty(size),
+        }
+    }
+
+    /// `feature_screen` as bytes (values above 255 saturate; the shipped unit types stay
+    /// below): what the Python package hands out as a `uint8` array.
+    pub fn feature_bytes(&self) -> Vec<u8> {
+        let mut out = vec![0; self.feature_screen.len()];
+        self.write_feature_bytes(&mut out);
+        out
+    }
+
+    /// [`feature_bytes`](Self::feature_bytes) into `out` (e.g. one env's rows of a stacked
+    /// batch).
+    pub fn write_feature_bytes(&self, out: &mut [u8]) {
+        assert_eq!(out.len(), self.feature_screen.len(), "one byte per cell");
+        for (byte, &value) in out.iter_mut().zip(&self.feature_screen) {
+            *byte = value.min(u16::from(u8::MAX)) as u8;
         }
     }
 
@@ -193,6 +251,12 @@ impl Env {
     pub fn reset_from(&mut self, rng: Pcg64Mcg) -> TimeStep {
         self.sim.reset_from(rng);
         self.start_episode()
+    }
+
+    /// Starts an episode as the first one of `Env::new(scenario, seed)`: what a fresh env
+    /// of that seed would play, given the same actions (Gymnasium's `reset(seed=...)`).
+    pub fn reset_seeded(&mut self, seed: u64) -> TimeStep {
+        self.reset_from(Pcg64Mcg::seed_from_u64(seed))
     }
 
     fn start_episode(&mut self) -> TimeStep {

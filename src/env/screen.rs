@@ -99,6 +99,15 @@ pub struct PixelMap {
 pub const NO_UNIT: u16 = u16::MAX;
 
 impl PixelMap {
+    /// A map with no unit on it.
+    pub fn empty(size: usize) -> Self {
+        Self {
+            size,
+            owner: vec![NO_UNIT; size * size],
+            covered: Vec::new(),
+        }
+    }
+
     pub fn rasterise(camera: &Camera, units: &[UnitState]) -> Self {
         let size = camera.size;
         let mut owner = vec![NO_UNIT; size * size];
