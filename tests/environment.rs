@@ -677,12 +677,25 @@ fn an_episode_replays_exactly_in_a_new_env_from_its_start_rng() {
 
 /// The observations (as bytes), rewards and step types of `player` playing `env` for
 /// `steps` steps from `first`.
-fn play(env: &mut Env, first: TimeStep, player: &mut dyn Player, steps: usize) -> Vec<(Vec<u8>, f32, StepType)> {
+fn play(
+    env: &mut Env,
+    first: TimeStep,
+    player: &mut dyn Player,
+    steps: usize,
+) -> Vec<(Vec<u8>, f32, StepType)> {
     let mut step = first;
-    let mut out = vec![(step.observation.feature_bytes(), step.reward, step.step_type)];
+    let mut out = vec![(
+        step.observation.feature_bytes(),
+        step.reward,
+        step.step_type,
+    )];
     for _ in 0..steps {
         step = env.step(&player.act(&step.observation)).unwrap();
-        out.push((step.observation.feature_bytes(), step.reward, step.step_type));
+        out.push((
+            step.observation.feature_bytes(),
+            step.reward,
+            step.step_type,
+        ));
     }
     out
 }
@@ -698,7 +711,10 @@ fn reset_seeded_plays_as_a_fresh_env_of_that_seed() {
     let other = play(&mut env, first, Scripted::Ra.player(1).as_mut(), 25);
     assert_ne!(other[1..], expected[1..26]);
     let first = env.reset_seeded(11);
-    assert_eq!(play(&mut env, first, Scripted::Ra.player(5).as_mut(), 40), expected);
+    assert_eq!(
+        play(&mut env, first, Scripted::Ra.player(5).as_mut(), 40),
+        expected
+    );
 }
 
 #[test]
@@ -742,7 +758,12 @@ fn feature_bytes_are_the_layers_and_players_act_on_layers_alone() {
         let obs = step.observation.clone();
         let bytes = obs.feature_bytes();
         assert_eq!(bytes.len(), obs.feature_screen.len());
-        assert!(bytes.iter().zip(&obs.feature_screen).all(|(&b, &v)| u16::from(b) == v));
+        assert!(
+            bytes
+                .iter()
+                .zip(&obs.feature_screen)
+                .all(|(&b, &v)| u16::from(b) == v)
+        );
         // Stalkers carry shields: the layer is not empty.
         assert!(obs.layer(Layer::UnitShields).iter().any(|&v| v > 0));
         let rebuilt = Observation::from_layers(
@@ -755,7 +776,11 @@ fn feature_bytes_are_the_layers_and_players_act_on_layers_alone() {
         );
         assert_eq!(rebuilt.unit_at(Point::new(0, 0)), None);
         for kind in Scripted::ALL {
-            assert_eq!(kind.player(4).act(&rebuilt), kind.player(4).act(&obs), "{kind:?}");
+            assert_eq!(
+                kind.player(4).act(&rebuilt),
+                kind.player(4).act(&obs),
+                "{kind:?}"
+            );
         }
         step = env.step(&awn.act(&obs)).unwrap();
     }
