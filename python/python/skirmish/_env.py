@@ -1,0 +1,246 @@
+"""SkirmishEnv: one environment as a ``gymnasium.Env`` over the Rust ``Env``."""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from . import _native
+
+
+class Function(NamedTuple):
+    """A PySC2 function this environment offers: its id, name and screen points."""
+
+    id: int
+    name: str
+    points: int
+
+
+#: The functions, in the order of the available-actions mask and of the ``function``
+#: action (an index into this list): no_op 0, select_rect 3, select_army 7,
+#: attack_screen 12, move_screen 331 (PySC2's ids).
+FUNCTIONS: list[Function] = [Function(*f) for f in _native.functions()]
+#: The feature layers of ``feature_screen``, in order (PySC2's names and values).
+LAYERS: list[str] = list(_native.layers())
+
+_IDS = np.array([f.id for f in FUNCTIONS], dtype=np.int64)
+_POINTS = [f.points for f in FUNCTIONS]
+_INDEX_OF_ID = {f.id: i for i, f in enumerate(FUNCTIONS)}
+_COUNT_HIGH = 2**31 - 1
+_INVALID = ("raise", "no_op")
+
+
+def observation_space(size: int) -> spaces.Dict:
+    """The observation space of an environment with an ``size`` x ``size`` screen."""
+    scalar = spaces.Box(0, _COUNT_HIGH, shape=(1,), dtype=np.int32)
+    return spaces.Dict(
+        {
+            "feature_screen": spaces.Box(0, 255, shape=(len(LAYERS), size, size), dtype=np.uint8),
+            "available_actions": spaces.MultiBinary(len(FUNCTIONS)),
+            "game_loop": scalar,
+            "own_units": scalar,
+            "enemy_units": scalar,
+        }
+    )
+
+
+def action_space(size: int) -> spaces.Dict:
+    """``function`` (an index into :data:`FUNCTIONS`), ``screen`` and ``screen2`` as (x, y)."""
+    return spaces.Dict(
+        {
+            "function": spaces.Discrete(len(FUNCTIONS)),
+            "screen": spaces.MultiDiscrete([size, size]),
+            "screen2": spaces.MultiDiscrete([size, size]),
+        }
+    )
+
+
+def make_observation(native: tuple) -> dict[str, np.ndarray]:
+    """The observation dict from the native tuple (arrays are not copied)."""
+    screen, available, game_loop, own, enemy = native
+    return {
+        "feature_screen": screen,
+        "available_actions": available.astype(np.int8),
+        "game_loop": np.array([game_loop], dtype=np.int32),
+        "own_units": np.array([own], dtype=np.int32),
+        "enemy_units": np.array([enemy], dtype=np.int32),
+    }
+
+
+def flat_action(action: Any) -> tuple[int, tuple | None, tuple | None]:
+    """An action in any of the accepted forms as (PySC2 function id, screen, screen2),
+    each point given only when the function takes it.
+
+    Accepted: a dict ``{"function": index, "screen": (x, y), "screen2": (x, y)}`` (the
+    action space's form; ``"function_id"`` in place of ``"function"`` takes a PySC2 id),
+    or a sequence ``(index, x, y, x2, y2)``.
+    """
+    if isinstance(action, dict):
+        if "function_id" in action:
+            function_id = int(action["function_id"])
+            if function_id not in _INDEX_OF_ID:
+                # The Rust side names the known ids.
+                return function_id, None, None
+            index = _INDEX_OF_ID[function_id]
+        elif "function" in action:
+            index = _index(action["function"])
+        else:
+            raise ValueError("an action dict needs a 'function' (an index into FUNCTIONS)")
+        points = [action.get("screen"), action.get("screen2")]
+    else:
+        values = np.asarray(action)
+        if values.shape != (5,) or not np.issubdtype(values.dtype, np.integer):
+            raise ValueError(
+                "an action is a dict (function, screen, screen2) or 5 integers "
+                f"(function index, x, y, x2, y2), not {action!r}"
+            )
+        index = _index(values[0])
+        points = [values[1:3], values[3:5]]
+    wanted = _POINTS[index]
+    taken = []
+    for i in range(2):
+        if i < wanted:
+            if points[i] is None:
+                raise ValueError(f"function {FUNCTIONS[index].name} takes {wanted} screen point(s)")
+            taken.append(_point(points[i]))
+        else:
+            taken.append(None)
+    return int(_IDS[index]), taken[0], taken[1]
+
+
+def _index(value: Any) -> int:
+    array = np.asarray(value)
+    if array.shape != () or not np.issubdtype(array.dtype, np.integer):
+        raise ValueError(f"the function must be an integer index, not {value!r}")
+    index = int(array)
+    if not 0 <= index < len(FUNCTIONS):
+        raise ValueError(
+            f"function index {index} is out of range (0 to {len(FUNCTIONS) - 1}: "
+            + ", ".join(f"{i} {f.name}" for i, f in enumerate(FUNCTIONS))
+            + ")"
+        )
+    return index
+
+
+def _point(value: Any) -> tuple[int, int]:
+    array = np.asarray(value)
+    if array.shape != (2,) or not np.issubdtype(array.dtype, np.integer):
+        raise ValueError(f"a screen point is two integers (x, y), not {value!r}")
+    return int(array[0]), int(array[1])
+
+
+def action_mask(available: np.ndarray) -> np.ndarray:
+    """The function mask as booleans (what MaskablePPO and CleanRL's masked examples take)."""
+    return available.astype(bool)
+
+
+def rgb(feature_screen: np.ndarray) -> np.ndarray:
+    """A picture of the screen (S x S x 3): own units green, enemies red, selected
+    brighter, shaded by hit-point ratio."""
+    relative = feature_screen[LAYERS.index("player_relative")]
+    selected = feature_screen[LAYERS.index("selected")]
+    ratio = feature_screen[LAYERS.index("unit_hit_points_ratio")].astype(np.float32) / 255.0
+    image = np.zeros((*relative.shape, 3), dtype=np.uint8)
+    shade = (80 + 175 * ratio).astype(np.uint8)
+    image[..., 1] = np.where(relative == 1, shade, 0)
+    image[..., 0] = np.where(relative == 4, shade, 0)
+    image[..., 2] = np.where(selected == 1, 200, 0)
+    return image
+
+
+class SkirmishEnv(gym.Env):
+    """One environment: PySC2's feature layers, function + screen-point actions, LTD2 reward.
+
+    Args:
+        scenario: a shipped scenario's name (``"8m"``, ``"4-32m"``, ``"16s"``, ...) or a
+            path to a scenario file.
+        seed: the seed of the first episode (``reset(seed=...)`` reseeds).
+        screen_size, step_mul, reward: override the scenario's (``None``: the scenario's
+            own; the shipped ones have 84, 8 and ``"ltd2"``). ``reward`` is one of ``ltd2``,
+            ``ltd``, ``ltd2_health``, ``win_loss``.
+        unit_types: a unit types file in place of the shipped one.
+        render_mode: ``None`` or ``"rgb_array"``.
+        invalid_action: ``"raise"`` (an unavailable function or a bad point raises
+            ``ValueError`` and changes nothing) or ``"no_op"`` (it is replaced by no_op and
+            ``info["invalid_action"]`` holds the error message).
+
+    ``step`` returns ``(obs, reward, terminated, truncated, info)``: ``terminated`` when a
+    side has no units left, ``truncated`` at the scenario's time limit (both sides
+    standing). ``info`` holds ``action_mask`` (the available functions as booleans) and,
+    on the last step, ``outcome`` (``"win"``, ``"draw"`` or ``"loss"``).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 22.4 / 8}
+
+    def __init__(
+        self,
+        scenario: str = "8m",
+        seed: int = 0,
+        screen_size: int | None = None,
+        step_mul: int | None = None,
+        reward: str | None = None,
+        unit_types: str | None = None,
+        render_mode: str | None = None,
+        invalid_action: str = "raise",
+    ):
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', not {render_mode!r}")
+        if invalid_action not in _INVALID:
+            raise ValueError(f"invalid_action must be one of {_INVALID}, not {invalid_action!r}")
+        self._native = _native.Env(
+            str(scenario), int(seed), unit_types=None if unit_types is None else str(unit_types),
+            screen_size=screen_size, step_mul=step_mul, reward=reward,
+        )
+        info = self._native.info()
+        self.scenario = info["name"]
+        self.screen_size = info["screen_size"]
+        self.step_mul = info["step_mul"]
+        self.reward_formula = info["reward"]
+        self.render_mode = render_mode
+        self.invalid_action = invalid_action
+        self.observation_space = observation_space(self.screen_size)
+        self.action_space = action_space(self.screen_size)
+        self.metadata = {**self.metadata, "render_fps": 22.4 / self.step_mul}
+        self._obs: dict[str, np.ndarray] | None = None
+        self._needs_reset = True
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if options:
+            raise ValueError(f"SkirmishEnv.reset takes no options, got {sorted(options)}")
+        self._obs = make_observation(self._native.reset(seed))
+        self._needs_reset = False
+        return self._obs, {"action_mask": action_mask(self._obs["available_actions"])}
+
+    def step(self, action):
+        if self._needs_reset:
+            raise RuntimeError("call reset() before step() (and after an episode ends)")
+        function_id, screen, screen2 = flat_action(action)
+        info: dict[str, Any] = {}
+        try:
+            native, reward, last, truncated, outcome = self._native.step(function_id, screen, screen2)
+        except ValueError as error:
+            if self.invalid_action == "raise":
+                raise
+            info["invalid_action"] = str(error)
+            native, reward, last, truncated, outcome = self._native.step(0)
+        self._obs = make_observation(native)
+        info["action_mask"] = action_mask(self._obs["available_actions"])
+        if last:
+            info["outcome"] = outcome
+            self._needs_reset = True
+        return self._obs, float(reward), bool(last and not truncated), bool(truncated), info
+
+    def action_masks(self) -> np.ndarray:
+        """The available functions of the current observation (MaskablePPO's hook)."""
+        if self._obs is None:
+            raise RuntimeError("call reset() first")
+        return action_mask(self._obs["available_actions"])
+
+    def render(self):
+        if self.render_mode == "rgb_array" and self._obs is not None:
+            return rgb(self._obs["feature_screen"])
+        return None

@@ -1,0 +1,97 @@
+"""``python -m skirmish.bench``: environment speed from Python beside Rust's, in one run.
+
+Measures, on one scenario (8m at its 84x84 screen by default):
+
+1. ``skirmish bench env`` in this process (the Rust env played by the Rust RA player);
+2. one :class:`~skirmish.SkirmishEnv` stepped from Python by an RA-like policy (select_army,
+   then attack_screen at a random pixel), observations converted to numpy each step;
+3. a :class:`~skirmish.VecEnv` of 16 envs on 1 and on 2 threads, the same policy batched.
+
+and prints agent steps/s, Python's share of Rust's and the 2-thread / 1-thread ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from . import _native
+from ._env import FUNCTIONS, SkirmishEnv
+from ._vec import VecEnv
+
+_ATTACK = [f.name for f in FUNCTIONS].index("attack_screen")
+_SELECT_ARMY = [f.name for f in FUNCTIONS].index("select_army")
+
+
+def bench_single(scenario: str, seconds: float, seed: int = 0) -> float:
+    env = SkirmishEnv(scenario, seed=seed)
+    rng = np.random.default_rng(seed)
+    size = env.screen_size
+    obs, info = env.reset()
+    steps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        if info["action_mask"][_ATTACK]:
+            x, y = rng.integers(0, size, 2)
+            action = {"function": _ATTACK, "screen": (int(x), int(y)), "screen2": (0, 0)}
+        else:
+            action = {"function": _SELECT_ARMY, "screen": (0, 0), "screen2": (0, 0)}
+        obs, _reward, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            obs, info = env.reset()
+        steps += 1
+    return steps / (time.perf_counter() - start)
+
+
+def bench_vec(scenario: str, num_envs: int, threads: int, seconds: float, seed: int = 0) -> float:
+    envs = VecEnv(scenario, num_envs=num_envs, seed=seed, threads=threads)
+    rng = np.random.default_rng(seed)
+    size = envs.screen_size
+    _obs, info = envs.reset(seed=seed)
+    steps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        actions = np.zeros((num_envs, 5), dtype=np.int64)
+        actions[:, 0] = np.where(info["action_mask"][:, _ATTACK], _ATTACK, _SELECT_ARMY)
+        actions[:, 1:3] = rng.integers(0, size, (num_envs, 2))
+        _obs, _rewards, _terminated, _truncated, info = envs.step(actions)
+        steps += num_envs
+    return steps / (time.perf_counter() - start)
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(prog="python -m skirmish.bench", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scenario", default="8m")
+    parser.add_argument("--seconds", type=float, default=5.0, help="per measurement")
+    parser.add_argument("--envs", type=int, default=16, help="VecEnv size")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    args = parser.parse_args(argv)
+
+    rust = _native.bench_env(args.scenario, args.seconds, 1)
+    python = bench_single(args.scenario, args.seconds)
+    vec1 = bench_vec(args.scenario, args.envs, 1, args.seconds)
+    vec2 = bench_vec(args.scenario, args.envs, 2, args.seconds)
+    report = {
+        "scenario": args.scenario,
+        "rust_env_steps_per_s": round(rust, 1),
+        "python_env_steps_per_s": round(python, 1),
+        "python_over_rust": round(python / rust, 3),
+        "vec_envs": args.envs,
+        "vec_1_thread_steps_per_s": round(vec1, 1),
+        "vec_2_threads_steps_per_s": round(vec2, 1),
+        "vec_2_over_1": round(vec2 / vec1, 3),
+    }
+    if args.json:
+        print(json.dumps(report))
+    else:
+        print(f"{args.scenario}, {args.seconds:g} s per measurement")
+        print(f"  Rust Env (skirmish bench env, 1 thread): {rust:9.1f} agent steps/s")
+        print(f"  SkirmishEnv from Python:                 {python:9.1f} agent steps/s ({python / rust:.1%} of Rust)")
+        print(f"  VecEnv {args.envs} envs, 1 thread:               {vec1:9.1f} agent steps/s")
+        print(f"  VecEnv {args.envs} envs, 2 threads:              {vec2:9.1f} agent steps/s ({vec2 / vec1:.2f}x)")
+    return report
+
+
+if __name__ == "__main__":
+    main()
