@@ -14,7 +14,6 @@ use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2, PyReadonlyArray3, PyUnty
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use rayon::prelude::*;
 
 use skirmish::env::{
     Action, ActionError, FunctionId, Layer, Observation, Point, TimeStep, env_seed,
@@ -207,15 +206,24 @@ fn action_row(row: &[i64], size: usize) -> PyResult<Action> {
     })
 }
 
-/// An observation for Python: (feature_screen uint8 (L, S, S), available uint8 (5,),
-/// game_loop, own_units, enemy_units).
-type PyObservation<'py> = (Bound<'py, PyAny>, Bound<'py, PyArray1<u8>>, u32, u32, u32);
+/// An observation for Python, the arrays of the observation space: (feature_screen
+/// uint8 (L, S, S), available_actions int8 (5,), game_loop, own_units, enemy_units, each
+/// int32 (1,)).
+type PyObservation<'py> = (
+    Bound<'py, PyAny>,
+    Bound<'py, PyArray1<i8>>,
+    Bound<'py, PyArray1<i32>>,
+    Bound<'py, PyArray1<i32>>,
+    Bound<'py, PyArray1<i32>>,
+);
 
-fn available_bytes(obs: &Observation) -> Vec<u8> {
-    FunctionId::ALL
-        .iter()
-        .map(|f| u8::from(obs.is_available(*f)))
-        .collect()
+fn available_flags(obs: &Observation) -> [i8; 5] {
+    FunctionId::ALL.map(|f| i8::from(obs.is_available(f)))
+}
+
+/// A count as the observation space's int32 (counts and game loops stay far below 2^31).
+fn int32(value: u32) -> i32 {
+    i32::try_from(value).unwrap_or(i32::MAX)
 }
 
 fn observation<'py>(py: Python<'py>, obs: &Observation) -> PyResult<PyObservation<'py>> {
@@ -223,12 +231,13 @@ fn observation<'py>(py: Python<'py>, obs: &Observation) -> PyResult<PyObservatio
     let screen = PyArray1::from_vec(py, obs.feature_bytes())
         .reshape([Layer::ALL.len(), s, s])?
         .into_any();
+    let scalar = |v: u32| PyArray1::from_slice(py, &[int32(v)]);
     Ok((
         screen,
-        PyArray1::from_vec(py, available_bytes(obs)),
-        obs.game_loop,
-        obs.own_units,
-        obs.enemy_units,
+        PyArray1::from_slice(py, &available_flags(obs)),
+        scalar(obs.game_loop),
+        scalar(obs.own_units),
+        scalar(obs.enemy_units),
     ))
 }
 
@@ -317,49 +326,38 @@ impl Env {
     }
 }
 
-/// A stacked batch of observations: (feature_screen (N, L, S, S), available (N, 5),
-/// game_loop (N,), own_units (N,), enemy_units (N,)).
+/// A stacked batch of observations: (feature_screen uint8 (N, L, S, S),
+/// available_actions int8 (N, 5), game_loop, own_units, enemy_units int32 (N, 1)).
 type PyBatch<'py> = (
     Bound<'py, PyAny>,
     Bound<'py, PyAny>,
-    Bound<'py, PyArray1<u32>>,
-    Bound<'py, PyArray1<u32>>,
-    Bound<'py, PyArray1<u32>>,
+    Bound<'py, PyAny>,
+    Bound<'py, PyAny>,
+    Bound<'py, PyAny>,
 );
 
 /// The flat buffers of a batch, filled without the GIL.
 struct Batch {
     screen: Vec<u8>,
-    available: Vec<u8>,
-    game_loop: Vec<u32>,
-    own: Vec<u32>,
-    enemy: Vec<u32>,
+    available: Vec<i8>,
+    game_loop: Vec<i32>,
+    own: Vec<i32>,
+    enemy: Vec<i32>,
 }
 
 impl Batch {
-    fn of<'a>(
-        observations: impl IndexedParallelIterator<Item = &'a Observation>,
-        n: usize,
-        cells: usize,
-    ) -> Self {
-        let mut screen = vec![0u8; n * cells];
-        let mut available = vec![0u8; n * FunctionId::ALL.len()];
-        let scalars: Vec<(u32, u32, u32)> = screen
-            .par_chunks_mut(cells)
-            .zip(available.par_chunks_mut(FunctionId::ALL.len()))
-            .zip(observations)
-            .map(|((out, mask), obs)| {
-                obs.write_feature_bytes(out);
-                mask.copy_from_slice(&available_bytes(obs));
-                (obs.game_loop, obs.own_units, obs.enemy_units)
-            })
-            .collect();
+    /// A batch whose `feature_screen` bytes are already in `screen` (written by each env's
+    /// own task, see [`step_all`]); the small arrays are read here.
+    fn of(observations: &[&Observation], screen: Vec<u8>) -> Self {
         Self {
             screen,
-            available,
-            game_loop: scalars.iter().map(|s| s.0).collect(),
-            own: scalars.iter().map(|s| s.1).collect(),
-            enemy: scalars.iter().map(|s| s.2).collect(),
+            available: observations
+                .iter()
+                .flat_map(|o| available_flags(o))
+                .collect(),
+            game_loop: observations.iter().map(|o| int32(o.game_loop)).collect(),
+            own: observations.iter().map(|o| int32(o.own_units)).collect(),
+            enemy: observations.iter().map(|o| int32(o.enemy_units)).collect(),
         }
     }
 
@@ -372,11 +370,36 @@ impl Batch {
             PyArray1::from_vec(py, self.available)
                 .reshape([n, FunctionId::ALL.len()])?
                 .into_any(),
-            PyArray1::from_vec(py, self.game_loop),
-            PyArray1::from_vec(py, self.own),
-            PyArray1::from_vec(py, self.enemy),
+            PyArray1::from_vec(py, self.game_loop)
+                .reshape([n, 1])?
+                .into_any(),
+            PyArray1::from_vec(py, self.own).reshape([n, 1])?.into_any(),
+            PyArray1::from_vec(py, self.enemy)
+                .reshape([n, 1])?
+                .into_any(),
         ))
     }
+}
+
+/// Runs `work` on every env of `envs` on its pool, each task also writing the bytes of the
+/// observation it returns into its env's rows of one stacked buffer: one parallel pass a
+/// step, on the env's own threads. Returns the results and the buffer.
+fn step_all<R: Send>(
+    envs: &mut skirmish::env::VecEnv,
+    cells: usize,
+    work: impl Fn(usize, &mut skirmish::env::Env) -> (R, Arc<Observation>) + Sync,
+) -> (Vec<(R, Arc<Observation>)>, Vec<u8>) {
+    let mut screen = vec![0u8; envs.len() * cells];
+    let rows: Vec<Mutex<&mut [u8]>> = screen.chunks_mut(cells).map(Mutex::new).collect();
+    let results = envs.run(|i, env| {
+        let (result, observation) = work(i, env);
+        // Each task locks its own row only: never contended.
+        let mut row = rows[i].lock().unwrap_or_else(|e| e.into_inner());
+        observation.write_feature_bytes(&mut row);
+        (result, observation)
+    });
+    drop(rows);
+    (results, screen)
 }
 
 /// N environments stepped on a thread pool of their own, the GIL released
@@ -446,14 +469,17 @@ impl VecEnv {
             let mut guard = locked(&self.envs)?;
             let envs: &mut skirmish::env::VecEnv = &mut guard;
             let size = self.scenario.screen_size as usize;
+            let cells = Layer::ALL.len() * size * size;
             let batch = py.detach(|| {
-                let n = envs.len();
-                let steps = envs.run(|i, env| match seed {
-                    Some(seed) => env.reset_seeded(env_seed(seed, i as u64)),
-                    None => env.reset(),
+                let (steps, screen) = step_all(envs, cells, |i, env| {
+                    let step = match seed {
+                        Some(seed) => env.reset_seeded(env_seed(seed, i as u64)),
+                        None => env.reset(),
+                    };
+                    ((), step.observation)
                 });
-                let cells = Layer::ALL.len() * size * size;
-                Batch::of(steps.par_iter().map(|s| &*s.observation), n, cells)
+                let observations: Vec<&Observation> = steps.iter().map(|(_, o)| &**o).collect();
+                Batch::of(&observations, screen)
             });
             batch.into_py(py, size)
         })
@@ -489,24 +515,32 @@ impl VecEnv {
                     .map_err(|e: ActionError| value_error(format!("env {i}: {e}")))?;
                 parsed.push(action);
             }
+            let cells = Layer::ALL.len() * size * size;
             let (batch, rewards, terminated, truncated, outcomes, finals) = py.detach(|| {
-                let results = envs.run(|i, env| {
+                let (results, screen) = step_all(envs, cells, |i, env| {
                     let step = env.step(&parsed[i]).expect("validated above");
-                    if step.last() {
-                        let next = env.reset();
-                        (step, Some(next))
+                    // Same-step auto-reset: the batch shows the next episode's first step.
+                    let current = if step.last() {
+                        env.reset().observation
                     } else {
-                        (step, None)
-                    }
+                        step.observation.clone()
+                    };
+                    (step, current)
                 });
-                let cells = Layer::ALL.len() * size * size;
-                let current = results
-                    .par_iter()
-                    .map(|(step, next)| &*next.as_ref().unwrap_or(step).observation);
-                let batch = Batch::of(current, n, cells);
-                let any_last = results.iter().any(|(s, _)| s.last());
-                let finals = any_last
-                    .then(|| Batch::of(results.par_iter().map(|(s, _)| &*s.observation), n, cells));
+                let current: Vec<&Observation> = results.iter().map(|(_, o)| &**o).collect();
+                let batch = Batch::of(&current, screen);
+                let steps: Vec<&TimeStep> = results.iter().map(|(s, _)| s).collect();
+                // The last observations of the envs that ended (rare: written here).
+                let finals = steps.iter().any(|s| s.last()).then(|| {
+                    let mut screen = vec![0u8; n * cells];
+                    for (row, s) in screen.chunks_mut(cells).zip(&steps) {
+                        if s.last() {
+                            s.observation.write_feature_bytes(row);
+                        }
+                    }
+                    let last: Vec<&Observation> = steps.iter().map(|s| &*s.observation).collect();
+                    Batch::of(&last, screen)
+                });
                 let outcome_code = |s: &TimeStep| match s.outcome {
                     None => 0u8,
                     Some(skirmish::sim::Outcome::Win) => 1,
@@ -515,19 +549,10 @@ impl VecEnv {
                 };
                 (
                     batch,
-                    results.iter().map(|(s, _)| s.reward).collect::<Vec<_>>(),
-                    results
-                        .iter()
-                        .map(|(s, _)| s.terminated())
-                        .collect::<Vec<_>>(),
-                    results
-                        .iter()
-                        .map(|(s, _)| s.truncated())
-                        .collect::<Vec<_>>(),
-                    results
-                        .iter()
-                        .map(|(s, _)| outcome_code(s))
-                        .collect::<Vec<_>>(),
+                    steps.iter().map(|s| s.reward).collect::<Vec<_>>(),
+                    steps.iter().map(|s| s.terminated()).collect::<Vec<_>>(),
+                    steps.iter().map(|s| s.truncated()).collect::<Vec<_>>(),
+                    steps.iter().map(|s| outcome_code(s)).collect::<Vec<_>>(),
                     finals,
                 )
             });

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import operator
 from typing import Any, NamedTuple
 
 import gymnasium as gym
@@ -27,6 +28,7 @@ FUNCTIONS: list[Function] = [Function(*f) for f in _native.functions()]
 LAYERS: list[str] = list(_native.layers())
 
 _IDS = np.array([f.id for f in FUNCTIONS], dtype=np.int64)
+_ID_OF_INDEX = [f.id for f in FUNCTIONS]
 _POINTS = [f.points for f in FUNCTIONS]
 _INDEX_OF_ID = {f.id: i for i, f in enumerate(FUNCTIONS)}
 _COUNT_HIGH = 2**31 - 1
@@ -58,16 +60,13 @@ def action_space(size: int) -> spaces.Dict:
     )
 
 
+_KEYS = ("feature_screen", "available_actions", "game_loop", "own_units", "enemy_units")
+
+
 def make_observation(native: tuple) -> dict[str, np.ndarray]:
-    """The observation dict from the native tuple (arrays are not copied)."""
-    screen, available, game_loop, own, enemy = native
-    return {
-        "feature_screen": screen,
-        "available_actions": available.astype(np.int8),
-        "game_loop": np.array([game_loop], dtype=np.int32),
-        "own_units": np.array([own], dtype=np.int32),
-        "enemy_units": np.array([enemy], dtype=np.int32),
-    }
+    """The observation dict from the native tuple of arrays (one observation, or a stacked
+    batch: the arrays come from Rust in the observation space's dtypes and shapes)."""
+    return dict(zip(_KEYS, native))
 
 
 def flat_action(action: Any) -> tuple[int, tuple | None, tuple | None]:
@@ -80,7 +79,7 @@ def flat_action(action: Any) -> tuple[int, tuple | None, tuple | None]:
     """
     if isinstance(action, dict):
         if "function_id" in action:
-            function_id = int(action["function_id"])
+            function_id = _integer(action["function_id"], "the function id")
             if function_id not in _INDEX_OF_ID:
                 # The Rust side names the known ids.
                 return function_id, None, None
@@ -89,33 +88,41 @@ def flat_action(action: Any) -> tuple[int, tuple | None, tuple | None]:
             index = _index(action["function"])
         else:
             raise ValueError("an action dict needs a 'function' (an index into FUNCTIONS)")
-        points = [action.get("screen"), action.get("screen2")]
+        points = (action.get("screen"), action.get("screen2"))
     else:
-        values = np.asarray(action)
-        if values.shape != (5,) or not np.issubdtype(values.dtype, np.integer):
+        try:
+            index, x, y, x2, y2 = action
+        except (TypeError, ValueError):
             raise ValueError(
                 "an action is a dict (function, screen, screen2) or 5 integers "
                 f"(function index, x, y, x2, y2), not {action!r}"
-            )
-        index = _index(values[0])
-        points = [values[1:3], values[3:5]]
+            ) from None
+        index = _index(index)
+        points = ((x, y), (x2, y2))
     wanted = _POINTS[index]
-    taken = []
-    for i in range(2):
-        if i < wanted:
-            if points[i] is None:
-                raise ValueError(f"function {FUNCTIONS[index].name} takes {wanted} screen point(s)")
-            taken.append(_point(points[i]))
-        else:
-            taken.append(None)
-    return int(_IDS[index]), taken[0], taken[1]
+    if wanted == 0:
+        return _ID_OF_INDEX[index], None, None
+    if points[0] is None or (wanted == 2 and points[1] is None):
+        raise ValueError(f"function {FUNCTIONS[index].name} takes {wanted} screen point(s)")
+    screen = _point(points[0])
+    return _ID_OF_INDEX[index], screen, _point(points[1]) if wanted == 2 else None
+
+
+def _integer(value: Any, what: str) -> int:
+    """A Python int or numpy integer as an int (a float or a bool is refused)."""
+    if isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{what} must be an integer, not {value!r}")
+    try:
+        return operator.index(value)
+    except TypeError:
+        pass
+    if isinstance(value, np.ndarray) and value.shape in ((), (1,)):
+        return _integer(value.reshape(())[()], what)
+    raise ValueError(f"{what} must be an integer, not {value!r}")
 
 
 def _index(value: Any) -> int:
-    array = np.asarray(value)
-    if array.shape != () or not np.issubdtype(array.dtype, np.integer):
-        raise ValueError(f"the function must be an integer index, not {value!r}")
-    index = int(array)
+    index = _integer(value, "the function")
     if not 0 <= index < len(FUNCTIONS):
         raise ValueError(
             f"function index {index} is out of range (0 to {len(FUNCTIONS) - 1}: "
@@ -126,10 +133,11 @@ def _index(value: Any) -> int:
 
 
 def _point(value: Any) -> tuple[int, int]:
-    array = np.asarray(value)
-    if array.shape != (2,) or not np.issubdtype(array.dtype, np.integer):
-        raise ValueError(f"a screen point is two integers (x, y), not {value!r}")
-    return int(array[0]), int(array[1])
+    try:
+        x, y = value
+        return _integer(x, "x"), _integer(y, "y")
+    except (TypeError, ValueError):
+        raise ValueError(f"a screen point is two integers (x, y), not {value!r}") from None
 
 
 def action_mask(available: np.ndarray) -> np.ndarray:

@@ -9,20 +9,9 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _native
-from ._env import _IDS, FUNCTIONS, action_space, observation_space
+from ._env import _IDS, FUNCTIONS, action_space, make_observation, observation_space
 
 _OUTCOMES = np.array(["", "win", "draw", "loss"])
-
-
-def _batch(native: tuple) -> dict[str, np.ndarray]:
-    screen, available, game_loop, own, enemy = native
-    return {
-        "feature_screen": screen,
-        "available_actions": available.astype(np.int8),
-        "game_loop": game_loop.astype(np.int32)[:, None],
-        "own_units": own.astype(np.int32)[:, None],
-        "enemy_units": enemy.astype(np.int32)[:, None],
-    }
 
 
 class VecEnv(VectorEnv):
@@ -81,7 +70,7 @@ class VecEnv(VectorEnv):
             raise ValueError("VecEnv.reset takes one seed (env i gets env_seed(seed, i))")
         if seed is not None:
             self._np_random, self._np_random_seed = np.random.default_rng(seed), seed
-        obs = _batch(self._native.reset(seed))
+        obs = make_observation(self._native.reset(seed))
         self._started = True
         return obs, {"action_mask": obs["available_actions"].astype(bool)}
 
@@ -90,11 +79,11 @@ class VecEnv(VectorEnv):
             raise RuntimeError("call reset() before step()")
         rows = self._rows(actions)
         native, rewards, terminated, truncated, outcomes, finals = self._native.step(rows)
-        obs = _batch(native)
+        obs = make_observation(native)
         info: dict[str, Any] = {"action_mask": obs["available_actions"].astype(bool)}
         if finals is not None:
             done = terminated | truncated
-            final = _batch(finals)
+            final = make_observation(finals)
             final_obs = np.full(self.num_envs, None, dtype=object)
             for i in np.flatnonzero(done):
                 final_obs[i] = {key: value[i] for key, value in final.items()}

@@ -140,7 +140,5 @@ class SC2Env:
 def _observation(native: tuple) -> dict[str, Any]:
     screen, available, game_loop, own, enemy = native
     ids = np.array([f.id for f, a in zip(_FUNCTIONS, available) if a], dtype=np.int32)
-    return {"feature_screen": screen, "available_actions": ids,
-            "game_loop": np.array([game_loop], dtype=np.int32),
-            "own_units": np.array([own], dtype=np.int32),
-            "enemy_units": np.array([enemy], dtype=np.int32)}
+    return {"feature_screen": screen, "available_actions": ids, "game_loop": game_loop,
+            "own_units": own, "enemy_units": enemy}
