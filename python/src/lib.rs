@@ -105,6 +105,37 @@ fn scenario_info<'py>(py: Python<'py>, s: &Scenario) -> PyResult<Bound<'py, PyDi
     Ok(info)
 }
 
+/// A scenario loaded and checked once (`skirmish.SkirmishEnv`, `VecEnv`, `evaluate` and the
+/// bench make one): a shipped name or a file, the unit types file, the overrides.
+#[pyclass(name = "Scenario", module = "skirmish._native", frozen)]
+struct PyScenario {
+    scenario: Scenario,
+}
+
+#[pymethods]
+impl PyScenario {
+    #[new]
+    #[pyo3(signature = (scenario, unit_types=None, screen_size=None, step_mul=None, reward=None))]
+    fn new(
+        scenario: &str,
+        unit_types: Option<&str>,
+        screen_size: Option<u32>,
+        step_mul: Option<u32>,
+        reward: Option<&str>,
+    ) -> PyResult<Self> {
+        guarded(|| {
+            Ok(Self {
+                scenario: load_scenario(scenario, unit_types, screen_size, step_mul, reward)?,
+            })
+        })
+    }
+
+    /// The scenario's name, screen size, step_mul, time limit, camera width, reward.
+    fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        scenario_info(py, &self.scenario)
+    }
+}
+
 /// PySC2's functions as this environment offers them: (id, name, screen points), in the
 /// order of the available-actions mask.
 #[pyfunction]
@@ -255,29 +286,16 @@ struct Env {
 #[pymethods]
 impl Env {
     #[new]
-    #[pyo3(signature = (scenario, seed=0, unit_types=None, screen_size=None, step_mul=None, reward=None))]
-    fn new(
-        py: Python<'_>,
-        scenario: &str,
-        seed: u64,
-        unit_types: Option<&str>,
-        screen_size: Option<u32>,
-        step_mul: Option<u32>,
-        reward: Option<&str>,
-    ) -> PyResult<Self> {
+    #[pyo3(signature = (scenario, seed=0))]
+    fn new(py: Python<'_>, scenario: &PyScenario, seed: u64) -> PyResult<Self> {
         guarded(|| {
-            let s = load_scenario(scenario, unit_types, screen_size, step_mul, reward)?;
+            let s = scenario.scenario.clone();
             let env = py.detach(|| skirmish::env::Env::new(s.clone(), seed));
             Ok(Self {
                 env: Mutex::new(env),
                 scenario: s,
             })
         })
-    }
-
-    /// The scenario's name, screen size, step_mul, time limit, camera width, reward.
-    fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        scenario_info(py, &self.scenario)
     }
 
     /// Starts an episode: as a fresh env of `seed` would when given, else the next one.
@@ -425,17 +443,13 @@ type PyBatchStep<'py> = (
 #[pymethods]
 impl VecEnv {
     #[new]
-    #[pyo3(signature = (scenario, num_envs, seed=0, threads=1, unit_types=None, screen_size=None, step_mul=None, reward=None))]
+    #[pyo3(signature = (scenario, num_envs, seed=0, threads=1))]
     fn new(
         py: Python<'_>,
-        scenario: &str,
+        scenario: &PyScenario,
         num_envs: usize,
         seed: u64,
         threads: usize,
-        unit_types: Option<&str>,
-        screen_size: Option<u32>,
-        step_mul: Option<u32>,
-        reward: Option<&str>,
     ) -> PyResult<Self> {
         guarded(|| {
             if num_envs == 0 {
@@ -444,17 +458,13 @@ impl VecEnv {
             if threads == 0 {
                 return Err(value_error("threads must be at least 1"));
             }
-            let s = load_scenario(scenario, unit_types, screen_size, step_mul, reward)?;
+            let s = scenario.scenario.clone();
             let envs = py.detach(|| skirmish::env::VecEnv::new(&s, num_envs, seed, threads));
             Ok(Self {
                 envs: Mutex::new(envs),
                 scenario: s,
             })
         })
-    }
-
-    fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        scenario_info(py, &self.scenario)
     }
 
     fn __len__(&self) -> PyResult<usize> {
@@ -698,30 +708,28 @@ impl Player for CallablePlayer {
 /// `eval`'s score row for a scripted player (by name) or a Python callable, with the
 /// command line's seeds: dict(scenario, player, episodes, wins, draws, losses, score).
 #[pyfunction]
-#[pyo3(signature = (player, scenario, episodes, seed=0, threads=1, unit_types=None, name=None, screen_size=None))]
+#[pyo3(signature = (player, scenario, episodes, seed=0, threads=1, name=None))]
 fn evaluate<'py>(
     py: Python<'py>,
     player: Bound<'py, PyAny>,
-    scenario: &str,
+    scenario: &PyScenario,
     episodes: u32,
     seed: u64,
     threads: usize,
-    unit_types: Option<&str>,
     name: Option<String>,
-    screen_size: Option<u32>,
 ) -> PyResult<Bound<'py, PyDict>> {
     guarded(|| {
         if episodes == 0 {
             return Err(value_error("episodes must be at least 1"));
         }
-        let s = load_scenario(scenario, unit_types, screen_size, None, None)?;
+        let s = &scenario.scenario;
         let progress = indicatif::ProgressBar::hidden();
         let threads = threads.max(1);
         let row = if let Ok(kind) = player.extract::<String>() {
             let kind = scripted(&kind)?;
             py.detach(|| {
                 skirmish::eval::evaluate(
-                    &s,
+                    s,
                     kind.name(),
                     &|seed| kind.player(seed),
                     episodes,
@@ -748,9 +756,7 @@ fn evaluate<'py>(
                 })
             };
             let result = py.detach(|| {
-                skirmish::eval::evaluate(
-                    &s, &label, &make, episodes, seed, threads, &progress, None,
-                )
+                skirmish::eval::evaluate(s, &label, &make, episodes, seed, threads, &progress, None)
             });
             if let Some(e) = locked(&error)?.take() {
                 return Err(e);
@@ -771,11 +777,11 @@ fn evaluate<'py>(
 
 /// `skirmish bench env` in this process: agent steps/s of `threads` envs played by RA.
 #[pyfunction]
-#[pyo3(signature = (scenario="8m", seconds=3.0, threads=1))]
-fn bench_env(py: Python<'_>, scenario: &str, seconds: f64, threads: usize) -> PyResult<f64> {
+#[pyo3(signature = (scenario, seconds=3.0, threads=1))]
+fn bench_env(py: Python<'_>, scenario: &PyScenario, seconds: f64, threads: usize) -> PyResult<f64> {
     guarded(|| {
-        let s = load_scenario(scenario, None, None, None, None)?;
-        Ok(py.detach(|| skirmish::bench::bench_env(&s, seconds, threads.max(1)).agent_steps_per_s))
+        let s = &scenario.scenario;
+        Ok(py.detach(|| skirmish::bench::bench_env(s, seconds, threads.max(1)).agent_steps_per_s))
     })
 }
 
@@ -787,6 +793,7 @@ fn _panic_for_test() -> PyResult<()> {
 
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyScenario>()?;
     m.add_class::<Env>()?;
     m.add_class::<VecEnv>()?;
     m.add_class::<ScriptedPlayer>()?;

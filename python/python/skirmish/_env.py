@@ -35,6 +35,12 @@ _COUNT_HIGH = 2**31 - 1
 _INVALID = ("raise", "no_op")
 
 
+def load_scenario(scenario, unit_types=None, screen_size=None, step_mul=None, reward=None):
+    """The native scenario: a shipped name or a file, checked once, with the overrides."""
+    return _native.Scenario(str(scenario), unit_types=None if unit_types is None else str(unit_types),
+                            screen_size=screen_size, step_mul=step_mul, reward=reward)
+
+
 def observation_space(size: int) -> spaces.Dict:
     """The observation space of an environment with an ``size`` x ``size`` screen."""
     scalar = spaces.Box(0, _COUNT_HIGH, shape=(1,), dtype=np.int32)
@@ -198,11 +204,9 @@ class SkirmishEnv(gym.Env):
             raise ValueError(f"render_mode must be None or 'rgb_array', not {render_mode!r}")
         if invalid_action not in _INVALID:
             raise ValueError(f"invalid_action must be one of {_INVALID}, not {invalid_action!r}")
-        self._native = _native.Env(
-            str(scenario), int(seed), unit_types=None if unit_types is None else str(unit_types),
-            screen_size=screen_size, step_mul=step_mul, reward=reward,
-        )
-        info = self._native.info()
+        spec = load_scenario(scenario, unit_types, screen_size, step_mul, reward)
+        self._native = _native.Env(spec, int(seed))
+        info = spec.info()
         self.scenario = info["name"]
         self.screen_size = info["screen_size"]
         self.step_mul = info["step_mul"]

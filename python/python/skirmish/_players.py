@@ -7,7 +7,7 @@ from typing import Any, Callable
 import numpy as np
 
 from . import _native
-from ._env import _INDEX_OF_ID, flat_action, make_observation
+from ._env import _INDEX_OF_ID, flat_action, load_scenario, make_observation
 
 
 class ScriptedPlayer:
@@ -59,9 +59,9 @@ def evaluate(
     exception in the callable stops the evaluation and is raised. ``screen_size`` overrides
     the scenario's (a policy trained at another size).
     """
+    spec = load_scenario(scenario, unit_types, screen_size)
     if isinstance(player, str):
-        return _native.evaluate(player, str(scenario), int(episodes), int(seed), int(threads),
-                                unit_types=unit_types, screen_size=screen_size)
+        return _native.evaluate(player, spec, int(episodes), int(seed), int(threads))
     if not callable(player):
         raise ValueError("player must be a scripted player's name or a callable")
 
@@ -73,5 +73,4 @@ def evaluate(
         return [function_id, *(screen or (0, 0)), *(screen2 or (0, 0))]
 
     label = name or getattr(player, "name", None) or getattr(player, "__name__", "python")
-    return _native.evaluate(native_player, str(scenario), int(episodes), int(seed), int(threads),
-                            unit_types=unit_types, name=str(label), screen_size=screen_size)
+    return _native.evaluate(native_player, spec, int(episodes), int(seed), int(threads), name=str(label))

@@ -9,7 +9,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _native
-from ._env import _IDS, FUNCTIONS, action_space, make_observation, observation_space
+from ._env import _IDS, FUNCTIONS, action_space, load_scenario, make_observation, observation_space
 
 _OUTCOMES = np.array(["", "win", "draw", "loss"])
 
@@ -47,12 +47,9 @@ class VecEnv(VectorEnv):
         unknown = set(ignored) - {"render_mode", "max_episode_steps"}
         if unknown:
             raise TypeError(f"VecEnv got unexpected arguments {sorted(unknown)}")
-        self._native = _native.VecEnv(
-            str(scenario), int(num_envs), int(seed), int(threads),
-            unit_types=None if unit_types is None else str(unit_types),
-            screen_size=screen_size, step_mul=step_mul, reward=reward,
-        )
-        info = self._native.info()
+        spec = load_scenario(scenario, unit_types, screen_size, step_mul, reward)
+        self._native = _native.VecEnv(spec, int(num_envs), int(seed), int(threads))
+        info = spec.info()
         self.scenario = info["name"]
         self.screen_size = info["screen_size"]
         self.num_envs = int(num_envs)

@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from . import _native
-from ._env import FUNCTIONS, SkirmishEnv
+from ._env import FUNCTIONS, SkirmishEnv, load_scenario
 from ._vec import VecEnv
 
 _ATTACK = [f.name for f in FUNCTIONS].index("attack_screen")
@@ -68,7 +68,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
 
-    rust = _native.bench_env(args.scenario, args.seconds, 1)
+    rust = _native.bench_env(load_scenario(args.scenario), args.seconds, 1)
     python = bench_single(args.scenario, args.seconds)
     vec1 = bench_vec(args.scenario, args.envs, 1, args.seconds)
     vec2 = bench_vec(args.scenario, args.envs, 2, args.seconds)

@@ -34,7 +34,7 @@ import numpy as np
 
 from . import _native
 from ._env import FUNCTIONS as _FUNCTIONS
-from ._env import LAYERS
+from ._env import LAYERS, load_scenario
 
 #: ``FUNCTIONS.attack_screen.id == 12``, and so on (PySC2's ``actions.FUNCTIONS``).
 FUNCTIONS = SimpleNamespace(**{f.name: f for f in _FUNCTIONS})
@@ -104,12 +104,12 @@ class SC2Env:
     def __init__(self, scenario: str = "8m", seed: int = 0, screen_size: int | None = None,
                  step_mul: int | None = None, reward: str | None = None,
                  unit_types: str | None = None):
-        self._native = _native.Env(str(scenario), int(seed), unit_types=unit_types,
-                                   screen_size=screen_size, step_mul=step_mul, reward=reward)
+        self._scenario = load_scenario(scenario, unit_types, screen_size, step_mul, reward)
+        self._native = _native.Env(self._scenario, int(seed))
         self._last = True
 
     def observation_spec(self) -> list[dict[str, tuple]]:
-        size = self._native.info()["screen_size"]
+        size = self._scenario.info()["screen_size"]
         return [{"feature_screen": (len(LAYERS), size, size), "available_actions": (0,),
                  "game_loop": (1,), "own_units": (1,), "enemy_units": (1,)}]
 
