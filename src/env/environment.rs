@@ -124,9 +124,7 @@ impl Observation {
     /// `feature_screen` as bytes (values above 255 saturate; the shipped unit types stay
     /// below): what the Python package hands out as a `uint8` array.
     pub fn feature_bytes(&self) -> Vec<u8> {
-        let mut out = vec![0; self.feature_screen.len()];
-        self.write_feature_bytes(&mut out);
-        out
+        self.feature_screen.iter().map(|&v| saturated(v)).collect()
     }
 
     /// [`feature_bytes`](Self::feature_bytes) into `out` (e.g. one env's rows of a stacked
@@ -134,7 +132,7 @@ impl Observation {
     pub fn write_feature_bytes(&self, out: &mut [u8]) {
         assert_eq!(out.len(), self.feature_screen.len(), "one byte per cell");
         for (byte, &value) in out.iter_mut().zip(&self.feature_screen) {
-            *byte = value.min(u16::from(u8::MAX)) as u8;
+            *byte = saturated(value);
         }
     }
 
@@ -174,6 +172,10 @@ impl Observation {
     pub fn feature_tensor(&self, config: &FeatureConfig) -> Vec<f32> {
         self.compact(config).to_tensor(config)
     }
+}
+
+fn saturated(value: u16) -> u8 {
+    value.min(u16::from(u8::MAX)) as u8
 }
 
 pub struct Env {
