@@ -7,7 +7,8 @@ Measures, on one scenario (8m at its 84x84 screen by default):
    then attack_screen at a random pixel), observations converted to numpy each step;
 3. a :class:`~skirmish.VecEnv` of 16 envs on 1 and on 2 threads, the same policy batched.
 
-and prints agent steps/s, Python's share of Rust's and the 2-thread / 1-thread ratio.
+and prints agent steps/s, Python's share of Rust's and the 2-thread / 1-thread ratio:
+the medians over rounds of the four, interleaved, since the machine's speed drifts.
 """
 
 from __future__ import annotations
@@ -63,33 +64,48 @@ def bench_vec(scenario: str, num_envs: int, threads: int, seconds: float, seed: 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(prog="python -m skirmish.bench", description=__doc__.split("\n\n")[0])
     parser.add_argument("--scenario", default="8m")
-    parser.add_argument("--seconds", type=float, default=5.0, help="per measurement")
+    parser.add_argument("--seconds", type=float, default=2.0, help="per measurement and round")
+    parser.add_argument("--rounds", type=int, default=5,
+                        help="rounds of the four measurements, interleaved so that the machine's "
+                             "drift touches all four; the medians are reported")
     parser.add_argument("--envs", type=int, default=16, help="VecEnv size")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
 
-    rust = _native.bench_env(load_scenario(args.scenario), args.seconds, 1)
-    python = bench_single(args.scenario, args.seconds)
-    vec1 = bench_vec(args.scenario, args.envs, 1, args.seconds)
-    vec2 = bench_vec(args.scenario, args.envs, 2, args.seconds)
+    scenario = load_scenario(args.scenario)
+    rounds = []
+    for _ in range(args.rounds):
+        rust = _native.bench_env(scenario, args.seconds, 1)
+        python = bench_single(args.scenario, args.seconds)
+        vec1 = bench_vec(args.scenario, args.envs, 1, args.seconds)
+        vec2 = bench_vec(args.scenario, args.envs, 2, args.seconds)
+        rounds.append((rust, python, vec1, vec2, python / rust, vec2 / vec1))
+    rust, python, vec1, vec2, share, scaling = (float(np.median(column)) for column in zip(*rounds))
     report = {
         "scenario": args.scenario,
+        "rounds": args.rounds,
         "rust_env_steps_per_s": round(rust, 1),
         "python_env_steps_per_s": round(python, 1),
-        "python_over_rust": round(python / rust, 3),
+        "python_over_rust": round(share, 3),
+        "python_over_rust_range": [round(min(r[4] for r in rounds), 3), round(max(r[4] for r in rounds), 3)],
         "vec_envs": args.envs,
         "vec_1_thread_steps_per_s": round(vec1, 1),
         "vec_2_threads_steps_per_s": round(vec2, 1),
-        "vec_2_over_1": round(vec2 / vec1, 3),
+        "vec_2_over_1": round(scaling, 3),
+        "vec_2_over_1_range": [round(min(r[5] for r in rounds), 3), round(max(r[5] for r in rounds), 3)],
     }
     if args.json:
         print(json.dumps(report))
     else:
-        print(f"{args.scenario}, {args.seconds:g} s per measurement")
+        low, high = report["python_over_rust_range"]
+        low2, high2 = report["vec_2_over_1_range"]
+        print(f"{args.scenario}: medians of {args.rounds} rounds, {args.seconds:g} s per measurement")
         print(f"  Rust Env (skirmish bench env, 1 thread): {rust:9.1f} agent steps/s")
-        print(f"  SkirmishEnv from Python:                 {python:9.1f} agent steps/s ({python / rust:.1%} of Rust)")
+        print(f"  SkirmishEnv from Python:                 {python:9.1f} agent steps/s"
+              f" ({share:.1%} of Rust; rounds {low:.1%} - {high:.1%})")
         print(f"  VecEnv {args.envs} envs, 1 thread:               {vec1:9.1f} agent steps/s")
-        print(f"  VecEnv {args.envs} envs, 2 threads:              {vec2:9.1f} agent steps/s ({vec2 / vec1:.2f}x)")
+        print(f"  VecEnv {args.envs} envs, 2 threads:              {vec2:9.1f} agent steps/s"
+              f" ({scaling:.2f}x; rounds {low2:.2f} - {high2:.2f}x)")
     return report
 
 
