@@ -109,11 +109,7 @@ impl PixelMap {
     }
 
     pub fn rasterise(camera: &Camera, units: &[UnitState]) -> Self {
-        let mut map = Self {
-            size: camera.size,
-            owner: vec![NO_UNIT; camera.size * camera.size],
-            covered: Vec::new(),
-        };
+        let mut map = Self::empty(camera.size);
         map.redraw(camera, units);
         map
     }
