@@ -82,7 +82,7 @@ impl Observation {
             units,
             pixels,
         };
-        observation.count_units();
+        observation.summarise_units();
         observation
     }
 
@@ -94,10 +94,11 @@ impl Observation {
         draw_feature_layers(&self.pixels, &units, &mut self.feature_screen);
         self.units = units;
         self.game_loop = game_loop;
-        self.count_units();
+        self.summarise_units();
     }
 
-    fn count_units(&mut self) {
+    /// The unit counts and the functions they make available.
+    fn summarise_units(&mut self) {
         let own_units = self.units.iter().filter(|u| u.side == Side::Player).count() as u32;
         let any_selected = self
             .units

@@ -20,7 +20,6 @@ pub use environment::{Env, Observation, StepType, TimeStep};
 pub use features::{CompactState, SparseState, channels};
 pub use reward::RewardScale;
 pub use screen::{
-    Camera, Layer, PLAYER_ENEMY, PLAYER_SELF, PixelMap, clear_feature_layers, display_points,
-    draw_feature_layers, feature_layers,
+    Camera, Layer, PLAYER_ENEMY, PLAYER_SELF, PixelMap, display_points, feature_layers,
 };
 pub use vec_env::{VecEnv, env_seed};

@@ -175,7 +175,7 @@ pub fn feature_layers(map: &PixelMap, units: &[UnitState]) -> Vec<u16> {
 }
 
 /// Writes the units' values into the cells `map` covers (the others are left alone).
-pub fn draw_feature_layers(map: &PixelMap, units: &[UnitState], layers: &mut [u16]) {
+pub(super) fn draw_feature_layers(map: &PixelMap, units: &[UnitState], layers: &mut [u16]) {
     let cells = map.size * map.size;
     for (cell, owner) in map.covered() {
         let u = &units[owner];
@@ -208,7 +208,7 @@ pub fn draw_feature_layers(map: &PixelMap, units: &[UnitState], layers: &mut [u1
 
 /// Zeroes, in every layer, the cells `map` covers: with [`draw_feature_layers`] after a
 /// [`PixelMap::redraw`], layers are redrawn at the cost of the units' pixels alone.
-pub fn clear_feature_layers(map: &PixelMap, layers: &mut [u16]) {
+pub(super) fn clear_feature_layers(map: &PixelMap, layers: &mut [u16]) {
     let cells = map.size * map.size;
     for (cell, _) in map.covered() {
         for layer in 0..Layer::ALL.len() {
