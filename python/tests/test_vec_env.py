@@ -86,7 +86,9 @@ def test_dict_actions_and_make_vec():
 
 
 def test_the_gil_is_released_while_envs_step():
-    # One long step: 8 envs playing 2,000 game loops each on one thread.
+    # Long steps: 8 envs playing up to 2,000 game loops each on one thread. An
+    # episode may end (and auto-reset) inside a step, so how long one step takes
+    # varies; step until the steps together are long enough to tell.
     envs = skirmish.VecEnv("8m", num_envs=8, seed=0, threads=1, step_mul=2000)
     envs.reset()
     ticks = []
@@ -98,15 +100,17 @@ def test_the_gil_is_released_while_envs_step():
 
     counter = threading.Thread(target=count)
     counter.start()
+    windows = []
     try:
         time.sleep(0.05)
-        start = time.perf_counter()
-        envs.step(np.zeros((8, 5), dtype=np.int64))
-        end = time.perf_counter()
+        while sum(end - start for start, end in windows) < 0.2:
+            start = time.perf_counter()
+            envs.step(np.zeros((8, 5), dtype=np.int64))
+            windows.append((start, time.perf_counter()))
     finally:
         stop.set()
         counter.join()
-    during = sum(start < t < end for t in ticks)
-    assert end - start > 0.05, "the step is long enough to tell"
-    # With the GIL held the counter could not run at all during the step.
-    assert during > 1000, (during, end - start)
+    stepping = sum(end - start for start, end in windows)
+    during = sum(any(start < t < end for start, end in windows) for t in ticks)
+    # With the GIL held the counter could not run at all during the steps.
+    assert during > 1000, (during, stepping, len(windows))
