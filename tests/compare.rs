@@ -1,4 +1,4 @@
-//! `eval --compare`: reference tables, their errors, the comparison, and the binary end to end.
+//! `eval` end to end (`--compare`: reference tables, their errors, the comparison; `--screen-size`).
 
 use std::path::PathBuf;
 
@@ -363,5 +363,54 @@ fn eval_compare_end_to_end() {
         stderr.contains(&format!("{}:2: column `na`", other.display())),
         "{stderr}"
     );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `eval --screen-size`: scripted players act through a coarser screen, as a preset's
+/// agent does. Focus fire suffers (units share pixels: a pixel shows, and a click
+/// targets, only the unit nearest its centre); the idle player, which never clicks, plays the same games.
+#[test]
+fn eval_at_a_preset_screen_size() {
+    let dir = std::env::temp_dir().join(format!("skirmish-screen-size-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let scores = |size: Option<&str>| {
+        let json = dir.join(format!("rows-{}.json", size.unwrap_or("84")));
+        let mut args = vec![
+            "eval",
+            "--player",
+            "na,awn",
+            "--scenario",
+            "4m",
+            "--episodes",
+            "60",
+            "--threads",
+            "2",
+            "--json",
+            json.to_str().unwrap(),
+        ];
+        if let Some(size) = size {
+            args.extend(["--screen-size", size]);
+        }
+        let (ok, stdout, stderr) = run_binary(&args);
+        assert!(ok, "{stdout}\n{stderr}");
+        let rows: Vec<EvalRow> =
+            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        rows.iter().map(|r| r.score).collect::<Vec<_>>()
+    };
+    let (full, coarse) = (scores(None), scores(Some("12")));
+    assert!(close(full[0], coarse[0]), "NA: {full:?} vs {coarse:?}");
+    assert!(coarse[1] < full[1] - 0.15, "AWN: {full:?} vs {coarse:?}");
+
+    let (ok, _, stderr) = run_binary(&[
+        "eval",
+        "--player",
+        "na",
+        "--scenario",
+        "4m",
+        "--screen-size",
+        "4",
+    ]);
+    assert!(!ok && stderr.contains("--screen-size"), "{stderr}");
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -45,6 +45,11 @@ pub struct EvalArgs {
     /// such episodes, put a `[mechanics]` table in a scenario file instead.
     #[arg(long, value_enum, value_delimiter = ',', conflicts_with = "record_dir")]
     without: Vec<Mechanic>,
+    /// Scripted players act on an N x N screen instead of the scenario's: at a preset's
+    /// screen_size they act through the agent's action space (a model always plays at its
+    /// own).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(8..=1024), conflicts_with = "record_dir")]
+    screen_size: Option<u32>,
     /// Also write the table as JSON (a list of rows).
     #[arg(long)]
     json: Option<PathBuf>,
@@ -72,6 +77,9 @@ pub fn run(args: EvalArgs, context: &Context) -> anyhow::Result<()> {
                 .without
                 .iter()
                 .fold(*mechanics, |m, off| m.without(*off));
+            if let Some(size) = args.screen_size {
+                source.scenario.screen_size = size;
+            }
             Ok(source)
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
