@@ -140,12 +140,15 @@ fn same_files(a: &Path, b: &Path, file: &str) {
     );
 }
 
+/// Env steps between the kill test's checkpoints.
+const CHECKPOINT_EVERY: u64 = 24;
+
 #[test]
 fn ten_kills_at_random_moments_all_recover_and_the_run_ends_as_an_uninterrupted_one() {
     let root = tempdir("kills");
     // A checkpoint every 3 rounds of the 8 environments: the run spends much of its time
     // writing them.
-    let config = config_file(&root, 24);
+    let config = config_file(&root, CHECKPOINT_EVERY);
     let (reference, reference_counts) = uninterrupted(&root, &config);
 
     let dir = root.join("killed");
@@ -157,19 +160,25 @@ fn ten_kills_at_random_moments_all_recover_and_the_run_ends_as_an_uninterrupted_
             _ => resume_run(&dir, Stdio::null()),
         };
         let started = Instant::now();
+        let steps = || {
+            run::read_checkpoint(&dir)
+                .ok()
+                .flatten()
+                .map(|c| c.env_steps)
+        };
         if kill_number % 2 == 0 {
-            // Start-up takes a few hundred milliseconds; the run itself a few seconds.
-            std::thread::sleep(Duration::from_millis(rng.random_range(400..2500)));
+            // Start-up takes a few hundred milliseconds; the run itself a few seconds. A
+            // random moment, but before the run is a random 1-10 checkpoints further on,
+            // so that all ten kills land before its end however fast the machine is.
+            let moment = Duration::from_millis(rng.random_range(400..2500));
+            let limit = steps().unwrap_or(0) + CHECKPOINT_EVERY * rng.random_range(1..=10);
+            while started.elapsed() < moment && steps().is_none_or(|s| s < limit) {
+                std::thread::sleep(Duration::from_millis(1));
+            }
         } else {
             // As soon as a new checkpoint's temporary folder appears (after the first
             // checkpoint of this process: by then what earlier kills left is removed),
             // plus a random instant of its write.
-            let steps = || {
-                run::read_checkpoint(&dir)
-                    .ok()
-                    .flatten()
-                    .map(|c| c.env_steps)
-            };
             let before = steps();
             let writing = || {
                 leftovers(&dir)
