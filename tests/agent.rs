@@ -124,7 +124,7 @@ fn target_copy_and_checkpoint_round_trip_keep_q_values() {
     learner.update_target();
     assert_eq!(q_of(&learner.target), after);
 
-    let dir = tempdir("checkpoint");
+    let dir = common::fresh_dir("checkpoint");
     run::save_checkpoint(
         &dir,
         &learner.online,
@@ -154,13 +154,6 @@ fn target_copy_and_checkpoint_round_trip_keep_q_values() {
     let fresh = QNetwork::new(&config.network, input.channels, &Device::flex(), 0);
     let error = run::load_network(&dir.join(run::MODEL_FILE), fresh).unwrap_err();
     assert!(error.to_string().contains("not a model file"), "{error}");
-}
-
-fn tempdir(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("skirmish-test-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 #[test]
@@ -344,7 +337,7 @@ fn a_seeded_run_writes_its_directory_and_repeats_exactly() {
     let _turn = serial();
     let mut config = TrainConfig::tiny();
     config.eval_episodes = 32;
-    let (a, b) = (tempdir("run-a"), tempdir("run-b"));
+    let (a, b) = (common::fresh_dir("run-a"), common::fresh_dir("run-b"));
     let trainer = tiny_run(&a, config.clone(), 1_500).unwrap();
     tiny_run(&b, config, 1_500).unwrap();
     assert!(trainer.updates() >= 200, "{} updates", trainer.updates());
@@ -423,7 +416,7 @@ fn a_diverging_loss_stops_the_run_and_keeps_the_last_checkpoint() {
     let mut config = TrainConfig::tiny();
     config.learning.learning_rate = 1e30;
     config.checkpoint_every = 100;
-    let dir = tempdir("diverge");
+    let dir = common::fresh_dir("diverge");
     let error = tiny_run(&dir, config.clone(), 5_000)
         .err()
         .expect("the run must stop");
@@ -445,7 +438,7 @@ fn several_scenarios_are_drawn_per_episode_and_others_refused() {
     let _turn = serial();
     let mut config = TrainConfig::tiny();
     config.eval_episodes = 4;
-    let dir = tempdir("multi");
+    let dir = common::fresh_dir("multi");
     let trainer = Trainer::new(TrainOptions {
         seed: 4,
         out: Some(dir.clone()),

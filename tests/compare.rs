@@ -22,14 +22,6 @@ fn row(scenario: &str, player: &str, score: f64) -> EvalRow {
     }
 }
 
-/// An empty folder of this test process's own under the system's temporary folder.
-fn fresh_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("skirmish-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 fn close(a: f64, b: f64) -> bool {
     (a - b).abs() < 1e-12
 }
@@ -264,7 +256,7 @@ fn malformed_files_name_the_file_line_and_column() {
 
 #[test]
 fn eval_compare_end_to_end() {
-    let dir = fresh_dir("compare");
+    let dir = common::fresh_dir("compare");
     let reference = dir.join("ref.csv");
     std::fs::write(
         &reference,
@@ -378,7 +370,7 @@ fn eval_compare_end_to_end() {
 /// plays the same games.
 #[test]
 fn eval_at_a_preset_screen_size() {
-    let dir = fresh_dir("screen-size");
+    let dir = common::fresh_dir("screen-size");
     let scores = |size: Option<&str>| {
         let json = dir.join(format!("rows-{}.json", size.unwrap_or("84")));
         let mut args = vec![

@@ -45,14 +45,6 @@ episodes = 4
 players = ["na", "ra"]
 "#;
 
-fn tempdir(name: &str) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("skirmish-experiment-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 /// Every file under `dir` (relative path, contents), in a stable order.
 fn files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
     let mut out = Vec::new();
@@ -90,7 +82,7 @@ fn csv_rows(path: &Path) -> Vec<Vec<String>> {
 fn direct_run() -> &'static (PathBuf, PathBuf) {
     static RUN: OnceLock<(PathBuf, PathBuf)> = OnceLock::new();
     RUN.get_or_init(|| {
-        let root = tempdir("e2e");
+        let root = common::fresh_dir("e2e");
         let file = root.join("tiny.toml");
         std::fs::write(&file, EXPERIMENT).unwrap();
         let direct = root.join("direct");
@@ -267,7 +259,7 @@ fn a_rerun_trains_nothing_and_writes_the_identical_report() {
 fn emitted_job_lines_run_by_a_shell_loop_make_the_same_folders() {
     let (file, direct) = direct_run();
     let (file_arg, direct_arg) = (file.to_str().unwrap(), direct.to_str().unwrap());
-    let root = tempdir("emitted");
+    let root = common::fresh_dir("emitted");
     // The emitted job lines, run in order by a plain shell loop, make the same folders.
     let emitted = root.join("emitted");
     let jobs_dir = root.join("jobs");
@@ -349,7 +341,7 @@ fn emitted_job_lines_run_by_a_shell_loop_make_the_same_folders() {
 
 #[test]
 fn malformed_experiment_files_name_file_line_and_field() {
-    let root = tempdir("malformed");
+    let root = common::fresh_dir("malformed");
     let cases = [
         (
             "name = \"x\"\n\n[[run]]\nname = \"a\"\nscenarios = [\"8m\"]\nsteps = \"many\"\n",
@@ -393,7 +385,7 @@ fn malformed_experiment_files_name_file_line_and_field() {
 /// runs again, and ends as the uninterrupted job does.
 #[test]
 fn an_interrupted_training_job_resumes_where_it_stopped() {
-    let root = tempdir("interrupted");
+    let root = common::fresh_dir("interrupted");
     let file = root.join("one.toml");
     std::fs::write(
         &file,

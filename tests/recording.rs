@@ -3,7 +3,7 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::AtomicU64;
 
 use skirmish::env::Env;
@@ -11,14 +11,6 @@ use skirmish::eval::{RecordTo, evaluate, play_episode_recorded};
 use skirmish::players::Scripted;
 use skirmish::recording::{Recorder, Recording, ScenarioSource, decode_action, encode_action};
 use skirmish::scenario::UnitTypes;
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("skirmish-recording-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// Plays `episodes` episodes of RA on one env, recording them; returns the file and the
 /// final units of each episode.
@@ -48,7 +40,7 @@ fn record(
 
 #[test]
 fn record_then_replay_is_identical() {
-    let dir = temp_dir("identical");
+    let dir = common::fresh_dir("identical");
     let path = dir.join("8m.json");
     let source = ScenarioSource::load("8m", &UnitTypes::shipped()).unwrap();
     let finals = record(&source, 11, 3, &path);
@@ -104,7 +96,7 @@ fn actions_round_trip() {
 
 #[test]
 fn tampered_files_are_refused() {
-    let dir = temp_dir("tampered");
+    let dir = common::fresh_dir("tampered");
     let path = dir.join("8m.json");
     let source = ScenarioSource::load("8m", &UnitTypes::shipped()).unwrap();
     record(&source, 3, 1, &path);
@@ -169,7 +161,7 @@ fn tampered_files_are_refused() {
 
 #[test]
 fn a_file_from_another_scenario_version_is_refused() {
-    let dir = temp_dir("version");
+    let dir = common::fresh_dir("version");
     let scenario = dir.join("mine.toml");
     let text = skirmish::scenario::SHIPPED_SCENARIOS
         .iter()
@@ -219,7 +211,7 @@ fn a_file_from_another_scenario_version_is_refused() {
 
 #[test]
 fn eval_records_what_it_scores() {
-    let dir = temp_dir("eval");
+    let dir = common::fresh_dir("eval");
     let source = ScenarioSource::load("8m", &UnitTypes::shipped()).unwrap();
     let progress = indicatif::ProgressBar::hidden();
     let make = |seed| Scripted::Ra.player(seed);

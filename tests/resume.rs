@@ -145,7 +145,7 @@ const CHECKPOINT_EVERY: u64 = 24;
 
 #[test]
 fn ten_kills_at_random_moments_all_recover_and_the_run_ends_as_an_uninterrupted_one() {
-    let root = tempdir("kills");
+    let root = common::fresh_dir("kills");
     // A checkpoint every 3 rounds of the 8 environments: the run spends much of its time
     // writing them.
     let config = config_file(&root, CHECKPOINT_EVERY);
@@ -216,7 +216,7 @@ fn ten_kills_at_random_moments_all_recover_and_the_run_ends_as_an_uninterrupted_
 
 #[test]
 fn a_run_resumed_at_a_checkpoint_boundary_matches_the_uninterrupted_run() {
-    let root = tempdir("boundary");
+    let root = common::fresh_dir("boundary");
     let config = config_file(&root, 80);
     let (reference, reference_counts) = uninterrupted(&root, &config);
     let dir = root.join("resumed");
@@ -242,7 +242,7 @@ fn a_run_resumed_at_a_checkpoint_boundary_matches_the_uninterrupted_run() {
 
 #[test]
 fn resuming_refuses_what_it_cannot_continue() {
-    let root = tempdir("refusals");
+    let root = common::fresh_dir("refusals");
     // Not a run directory.
     let (ok, _, err) = common::run_binary(&["train", "--resume", root.to_str().unwrap()]);
     assert!(!ok && err.contains("not a run directory"), "{err}");
@@ -278,11 +278,4 @@ fn resuming_refuses_what_it_cannot_continue() {
         !output.status.success() && err.contains("written by skirmish 0.0.1-old"),
         "{err}"
     );
-}
-
-fn tempdir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("skirmish-resume-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
