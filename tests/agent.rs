@@ -498,3 +498,34 @@ fn a_short_training_run_leaves_the_no_op_fixed_point_and_beats_the_idle_player()
         trained.episodes
     );
 }
+
+/// Mean share of attack clicks on an enemy pixel over the episodes of `steps` env steps
+/// in the random warm-up (every step explores).
+fn attack_on_enemy_while_exploring(config: TrainConfig, steps: u64) -> f32 {
+    let mut trainer = Trainer::new(options(&["4m"], config, steps)).unwrap();
+    let mut shares = Vec::new();
+    while trainer.env_steps() < steps {
+        let rows = trainer.step().unwrap();
+        shares.extend(rows.iter().filter_map(|r| r.attack_on_enemy));
+    }
+    assert!(!shares.is_empty(), "episodes with attack clicks ended");
+    shares.iter().sum::<f32>() / shares.len() as f32
+}
+
+#[test]
+fn a_guide_replaces_random_exploring_actions_with_its_own() {
+    let _turn = serial();
+    let mut guided = TrainConfig::tiny();
+    guided.exploration.guide = Scripted::Awn;
+    guided.exploration.guide_share = 1.0;
+    let steps = guided.learning.learning_starts;
+    let (random, guided) = (
+        attack_on_enemy_while_exploring(TrainConfig::tiny(), steps),
+        attack_on_enemy_while_exploring(guided, steps),
+    );
+    // AWN clicks the weakest enemy pixel; a uniform pixel is rarely an enemy's.
+    assert!(
+        guided > 0.95 && random < 0.3,
+        "attack clicks on an enemy: guided {guided:.2}, random {random:.2}"
+    );
+}

@@ -34,6 +34,16 @@ impl ComponentAction {
         }
     }
 
+    /// An environment action on an S x S screen as components (pixels it does not use: 0).
+    pub fn from_action(action: &Action, size: usize) -> Self {
+        let pixel = |point: Option<Point>| point.map_or(0, |p| p.y * size as u32 + p.x);
+        Self {
+            function: action.function.index() as u8,
+            screen: pixel(action.points[0]),
+            screen2: pixel(action.points[1]),
+        }
+    }
+
     /// The environment action on an S x S screen.
     pub fn to_action(&self, size: usize) -> Action {
         let point = |pixel: u32| Point::new(pixel % size as u32, pixel / size as u32);
@@ -131,7 +141,24 @@ pub fn argmax(values: &[f32]) -> usize {
 
 #[cfg(test)]
 mod tests {
-    use super::masked_argmax;
+    use super::*;
+
+    #[test]
+    fn environment_actions_round_trip_through_components() {
+        let (p, p2) = (Point::new(3, 5), Point::new(7, 0));
+        for action in [
+            Action::no_op(),
+            Action::select_army(),
+            Action::select_rect(p, p2),
+            Action::attack_screen(p),
+            Action::move_screen(p2),
+        ] {
+            assert_eq!(
+                ComponentAction::from_action(&action, 12).to_action(12),
+                action
+            );
+        }
+    }
 
     #[test]
     fn masked_argmax_never_picks_an_unavailable_function() {

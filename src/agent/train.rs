@@ -8,7 +8,8 @@
 //! for each round of the environments, until `steps` env steps:  Trainer::step
 //!     epsilon <- schedule(step) (1 during the random warm-up)  ExplorationConfig::epsilon
 //!     per env: a <- greedy a by the rule (Q chooses,           Policy::act, GreedyRule::choose
-//!              Q_target values), or random with prob. epsilon
+//!              Q_target values), or random with prob. epsilon   Trainer::step
+//!              (the guide's action instead with prob. share)
 //!     step every env; store (s, a, R, s', available(s'), done)  Lane::advance (NStepBuffer),
 //!         with R the n-step return                              ReplayMemory::push
 //!     for each multiple of `train_every` passed:                learn_due, crossed
@@ -34,7 +35,7 @@ use anyhow::Context;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
-use super::action::available_bits;
+use super::action::{ComponentAction, available_bits};
 use super::batch::InputSpec;
 use super::evaluation::evaluate_run;
 use super::lane::Lane;
@@ -192,7 +193,18 @@ impl Trainer {
             .iter()
             .map(|l| available_bits(&l.observation.available_actions))
             .collect();
-        let decisions: Vec<Decision> = policy.act(&states, &available, exploration, &mut self.rng);
+        let mut decisions: Vec<Decision> =
+            policy.act(&states, &available, exploration, &mut self.rng);
+        if configured.guide_share > 0.0 {
+            for (decision, lane) in decisions.iter_mut().zip(&self.lanes) {
+                if decision.explored && self.rng.random_bool(configured.guide_share) {
+                    // Seeded from the trainer's generator, so a resumed run guides alike.
+                    let mut player = configured.guide.player(self.rng.random());
+                    let action = player.act(&lane.observation);
+                    decision.action = ComponentAction::from_action(&action, self.input.size);
+                }
+            }
+        }
         let input = &self.input;
         let steps = self.envs.run(|i, env| {
             let step = env.step(&decisions[i].action.to_action(input.size))?;

@@ -7,6 +7,7 @@ mod presets;
 
 use serde::{Deserialize, Serialize};
 
+use crate::players::Scripted;
 use crate::scenario::Scenario;
 pub use presets::PRESETS;
 
@@ -206,6 +207,19 @@ pub struct ExplorationConfig {
     /// Break exact ties between greedy values at random instead of taking the first.
     #[serde(default)]
     pub random_ties: bool,
+    /// The probability that an exploring step takes the scripted `guide`'s action instead
+    /// of a random one: learning off-policy from a demonstrator's actions (as DQfD's
+    /// demonstrations do), so that targets the policy would rarely hit by chance, such as
+    /// an enemy's pixel, are in the data. 0: the reference.
+    #[serde(default)]
+    pub guide_share: f64,
+    /// The scripted player that guides when `guide_share` > 0.
+    #[serde(default = "attack_weakest_nearest")]
+    pub guide: Scripted,
+}
+
+fn attack_weakest_nearest() -> Scripted {
+    Scripted::Awn
 }
 
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -296,6 +310,9 @@ impl TrainConfig {
         }
         if !(0.0..=1.0).contains(&e.keep_greedy_pixel) {
             return fail("exploration.keep_greedy_pixel", "must be in 0..=1");
+        }
+        if !(0.0..=1.0).contains(&e.guide_share) {
+            return fail("exploration.guide_share", "must be in 0..=1");
         }
         if self.envs == 0 || self.checkpoint_every == 0 {
             return fail("envs", "envs and checkpoint_every must be positive");

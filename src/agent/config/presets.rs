@@ -2,7 +2,7 @@
 
 use super::{
     ConvBlock, ExplorationConfig, LearningConfig, LossFormula, NetworkConfig, ReplayConfig,
-    Schedule, ScreenHeads, Selection, TrainConfig,
+    Schedule, ScreenHeads, Scripted, Selection, TrainConfig,
 };
 
 /// The presets `--preset` names.
@@ -53,6 +53,8 @@ impl TrainConfig {
                 from_warmup_end: false,
                 keep_greedy_pixel: 0.0,
                 random_ties: false,
+                guide_share: 0.0,
+                guide: Scripted::Awn,
             },
             envs: 8,
             checkpoint_every: 50_000,
