@@ -13,14 +13,14 @@ use rand_pcg::Pcg64Mcg;
 
 use skirmish::agent::action::ComponentAction;
 use skirmish::agent::batch::InputSpec;
-use skirmish::agent::config::{ScreenHeads, Selection, TrainConfig};
+use skirmish::agent::config::{ScreenHeads, Selection, TrainConfig, ValidationConfig};
 use skirmish::agent::greedy::GreedyRule;
 use skirmish::agent::learner::Learner;
 use skirmish::agent::network::QNetwork;
 use skirmish::agent::policy::Policy;
 use skirmish::agent::replay::Transition;
 use skirmish::agent::run::{self, Model};
-use skirmish::agent::{TrainOptions, Trainer};
+use skirmish::agent::{TrainOptions, Trainer, Validation, evaluate_policy, validate_policy};
 use skirmish::env::{Env, SparseState};
 use skirmish::eval;
 use skirmish::players::Scripted;
@@ -134,6 +134,7 @@ fn target_copy_and_checkpoint_round_trip_keep_q_values() {
             episodes: 0,
             finished: true,
             resume: None,
+            model_env_step: None,
         },
     )
     .unwrap();
@@ -528,4 +529,92 @@ fn a_guide_replaces_random_exploring_actions_with_its_own() {
         guided > 0.95 && random < 0.3,
         "attack clicks on an enemy: guided {guided:.2}, random {random:.2}"
     );
+}
+
+#[test]
+fn a_validated_run_delivers_its_best_validated_networks_and_keeps_its_last() {
+    let _turn = serial();
+    let mut config = TrainConfig::tiny();
+    config.eval_episodes = 16;
+    config.validation = ValidationConfig {
+        every: 1_000,
+        episodes: 16,
+    };
+    let dir = common::fresh_dir("validated");
+    let steps = 3_500;
+    let trainer = Trainer::new(TrainOptions {
+        out: Some(dir.clone()),
+        ..options(&["32z"], config.clone(), steps)
+    })
+    .unwrap();
+    let (trainer, rows) = trainer.run(&indicatif::ProgressBar::hidden()).unwrap();
+    let validations = trainer.validations();
+    let at: Vec<u64> = validations.iter().map(|v| v.env_step).collect();
+    assert_eq!(
+        at,
+        [1_000, 2_000, 3_000, 3_504],
+        "every 1,000 env steps and at the end"
+    );
+    let written: Vec<Validation> =
+        serde_json::from_str(&std::fs::read_to_string(dir.join(run::VALIDATION_FILE)).unwrap())
+            .unwrap();
+    assert_eq!(written, validations);
+    let best = validations.iter().fold(
+        &validations[0],
+        |b, v| if v.score > b.score { v } else { b },
+    );
+    let info = run::read_checkpoint(&dir).unwrap().unwrap();
+    assert_eq!(info.model_env_step, Some(best.env_step));
+
+    // The model file holds the networks that scored best: validated again, they score
+    // the same; the last networks score what the last validation did.
+    let check = options(&["32z"], config, steps);
+    let score_of = |which| {
+        let model = Model::load_networks(&dir, which, &Device::flex()).unwrap();
+        let scenario = model.adapt(&check.scenarios[0]).unwrap();
+        validate_policy(&model.policy(&scenario), &check, 0)
+            .unwrap()
+            .score
+    };
+    assert_eq!(score_of(run::Networks::Delivered), best.score);
+    assert_eq!(
+        score_of(run::Networks::Last),
+        validations.last().unwrap().score
+    );
+    // The final evaluation scored the delivered model.
+    let eval: Vec<skirmish::eval::EvalRow> =
+        serde_json::from_str(&std::fs::read_to_string(dir.join(run::EVAL_FILE)).unwrap()).unwrap();
+    assert_eq!(eval, rows);
+    let delivered = Model::load(&dir, &Device::flex()).unwrap();
+    let scenario = delivered.adapt(&check.scenarios[0]).unwrap();
+    let again = evaluate_policy(
+        &delivered.policy(&scenario),
+        &scenario,
+        "trained",
+        16,
+        check.seed + 1,
+        0.0,
+        2,
+    )
+    .unwrap();
+    assert_eq!(again.score, rows[0].score);
+
+    // Validating draws nothing from the trainer's streams: without it the run trains the
+    // same last networks.
+    let mut unvalidated = check.config.clone();
+    unvalidated.validation = ValidationConfig::default();
+    let plain = Trainer::new(options(&["32z"], unvalidated, steps)).unwrap();
+    let (_, plain_rows) = plain.run(&indicatif::ProgressBar::hidden()).unwrap();
+    let last = Model::load_networks(&dir, run::Networks::Last, &Device::flex()).unwrap();
+    let last_row = evaluate_policy(
+        &last.policy(&scenario),
+        &scenario,
+        "trained",
+        16,
+        check.seed + 1,
+        0.0,
+        2,
+    )
+    .unwrap();
+    assert_eq!(last_row, plain_rows[0]);
 }

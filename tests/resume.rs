@@ -217,7 +217,14 @@ fn ten_kills_at_random_moments_all_recover_and_the_run_ends_as_an_uninterrupted_
 #[test]
 fn a_run_resumed_at_a_checkpoint_boundary_matches_the_uninterrupted_run() {
     let root = common::fresh_dir("boundary");
-    let config = config_file(&root, 80);
+    // Validated every 240 env steps: the resume at 800 must bring back the best networks
+    // (of 240, 480 or 720) and the validations so far.
+    let config = root.join("validated.toml");
+    std::fs::write(
+        &config,
+        "checkpoint_every = 80\n[validation]\nevery = 240\nepisodes = 4\n",
+    )
+    .unwrap();
     let (reference, reference_counts) = uninterrupted(&root, &config);
     let dir = root.join("resumed");
     let child = train(&dir, &config, Stdio::null());
@@ -234,6 +241,16 @@ fn a_run_resumed_at_a_checkpoint_boundary_matches_the_uninterrupted_run() {
     };
     assert_eq!(rows(&dir), rows(&reference));
     same_files(&dir, &reference, METRICS_FILE);
+    // The validations, the step of the delivered networks, and their evaluation (model
+    // files differ in burn's random parameter ids).
+    for file in [run::VALIDATION_FILE, run::CHECKPOINT_FILE, run::EVAL_FILE] {
+        same_files(&dir, &reference, file);
+    }
+    let info = run::read_checkpoint(&reference).unwrap().unwrap();
+    assert!(
+        info.model_env_step.is_some(),
+        "a validated run names its model's step"
+    );
     // A finished run says so and changes nothing.
     let again = finish(resume_run(&dir, Stdio::piped()));
     assert!(again.contains("finished at 2400 env steps"), "{again}");

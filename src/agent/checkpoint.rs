@@ -7,13 +7,16 @@ use std::path::PathBuf;
 use anyhow::Context;
 use burn::module::Module;
 
-use super::evaluation::evaluate_run;
+use super::evaluation::{Validation, evaluate_run};
 use super::lane::Lane;
 use super::options::TrainOptions;
 use super::replay::ReplayMemory;
-use super::resume::{self, ResumeFiles, TrainerState};
-use super::run::{self, CheckpointInfo, EVAL_FILE, METRICS_FILE, Model, save_checkpoint};
-use super::train::{STOPPED, Trainer};
+use super::resume::{self, BestFiles, ResumeFiles, TrainerState};
+use super::run::{
+    self, CheckpointInfo, EVAL_FILE, LAST_MODEL_FILE, LAST_TARGET_FILE, METRICS_FILE, Model,
+    save_checkpoint,
+};
+use super::train::{BestNetworks, STOPPED, Trainer};
 use crate::env::{Env, SparseState, VecEnv};
 use crate::eval::EvalRow;
 
@@ -36,15 +39,31 @@ impl Trainer {
             true => None,
             false => Some(resume::write(dir, &self.resume_files()?)?),
         };
+        // A finished validated run delivers its best-validated networks, the last beside.
+        let (online, target, model_env_step) = match (&self.best, finished) {
+            (Some(best), true) => {
+                run::write_atomic(
+                    &dir.join(LAST_MODEL_FILE),
+                    &run::network_bytes(&self.learner.online)?,
+                )?;
+                run::write_atomic(
+                    &dir.join(LAST_TARGET_FILE),
+                    &run::network_bytes(&self.learner.target)?,
+                )?;
+                (&best.online, &best.target, Some(best.env_step))
+            }
+            _ => (&self.learner.online, &self.learner.target, None),
+        };
         save_checkpoint(
             dir,
-            &self.learner.online,
-            &self.learner.target,
+            online,
+            target,
             &CheckpointInfo {
                 env_steps: self.env_steps,
                 episodes: self.episodes,
                 finished,
                 resume: resume.clone(),
+                model_env_step,
             },
         )?;
         resume::prune(dir, resume.as_deref())
@@ -68,7 +87,15 @@ impl Trainer {
                 envs_made: self.envs_made,
                 rng: self.rng.clone(),
                 recent_scores: self.recent_scores.iter().copied().collect(),
+                validations: self.validations.clone(),
                 lanes,
+            },
+            best: match &self.best {
+                Some(best) => Some(BestFiles {
+                    online: run::network_bytes(&best.online)?,
+                    target: run::network_bytes(&best.target)?,
+                }),
+                None => None,
             },
             online: run::network_bytes(&self.learner.online)?,
             target: run::network_bytes(&self.learner.target)?,
@@ -139,6 +166,21 @@ impl Trainer {
             );
             envs.push(env);
         }
+        let best = match best_validation(&state.validations) {
+            Some(validation) => Some(BestNetworks {
+                env_step: validation.env_step,
+                score: validation.score,
+                online: run::load_network(
+                    &folder.join(resume::BEST_ONLINE_FILE),
+                    options.fresh_network(&input),
+                )?,
+                target: run::load_network(
+                    &folder.join(resume::BEST_TARGET_FILE),
+                    options.fresh_network(&input),
+                )?,
+            }),
+            None => None,
+        };
         let metrics = resume::reopen_metrics(&dir.join(METRICS_FILE), state.episodes)?;
         resume::prune(&dir, Some(&name))?;
         Ok(Self {
@@ -154,10 +196,23 @@ impl Trainer {
             envs_made: state.envs_made,
             metrics: Some(metrics),
             recent_scores: state.recent_scores.into(),
+            validations: state.validations,
+            best,
             _lock: Some(lock),
             options,
         })
     }
+}
+
+/// The validation whose networks are the best: the first of the highest score, as
+/// [`Trainer`] keeps them.
+fn best_validation(validations: &[Validation]) -> Option<&Validation> {
+    validations
+        .iter()
+        .fold(None, |best: Option<&Validation>, v| match best {
+            Some(b) if b.score >= v.score => Some(b),
+            _ => Some(v),
+        })
 }
 
 /// The run directory of `options`, refused (naming the fields that differ) unless it

@@ -1,11 +1,55 @@
-//! Evaluating a policy: any policy's score table row, and the greedy evaluation that
-//! ends a run.
+//! Evaluating a policy: any policy's score table row, the greedy validation during a
+//! run, and the greedy evaluation that ends it.
+
+use serde::{Deserialize, Serialize};
 
 use super::options::TrainOptions;
 use super::policy::{DqnPlayer, Policy};
 use super::run::{self, EVAL_FILE};
 use crate::eval::{self, EvalRow};
 use crate::scenario::Scenario;
+
+/// Validation episodes come from this salt of the run's seed: a random stream apart from
+/// the final evaluation's (seed + 1) and an experiment's tables (their own seed, 0 by
+/// default), so the model chosen on them is scored on episodes it was not chosen on.
+const VALIDATION_SALT: u64 = 0x7A11_DA7E_5EED;
+
+/// One validation of the greedy policy during a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Validation {
+    pub env_step: u64,
+    /// Mean of the rows' scores: what the best model is chosen by.
+    pub score: f64,
+    pub rows: Vec<EvalRow>,
+}
+
+/// The greedy policy's validation at `env_step`, on every training scenario of `options`.
+pub fn validate_policy(
+    policy: &Policy,
+    options: &TrainOptions,
+    env_step: u64,
+) -> anyhow::Result<Validation> {
+    let rows = options
+        .scenarios
+        .iter()
+        .map(|scenario| {
+            evaluate_policy(
+                policy,
+                &options.config.network.observe(scenario),
+                "trained",
+                options.config.validation.episodes,
+                options.seed ^ VALIDATION_SALT,
+                0.0,
+                options.threads,
+            )
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    Ok(Validation {
+        env_step,
+        score: rows.iter().map(|r| r.score).sum::<f64>() / rows.len() as f64,
+        rows,
+    })
+}
 
 /// A policy's score table row on `scenario` (already at the policy's screen size): the
 /// same evaluation as the scripted players get.

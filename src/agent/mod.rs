@@ -39,7 +39,7 @@ pub mod train;
 pub use checkpoint::{Resumed, resume};
 pub use config::{LossFormula, PRESETS, TrainConfig};
 pub use device::DeviceChoice;
-pub use evaluation::evaluate_policy;
+pub use evaluation::{Validation, evaluate_policy, validate_policy};
 pub use options::TrainOptions;
 pub use run::Model;
 pub use train::Trainer;

@@ -15,6 +15,7 @@ use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 
 use super::action::ComponentAction;
+use super::evaluation::Validation;
 use super::metrics::EpisodeTally;
 use super::run::{PARTIAL_SUFFIX, read, sync_folder, write_synced};
 
@@ -28,6 +29,9 @@ pub const ONLINE_FILE: &str = "online.bpk";
 pub const TARGET_FILE: &str = "target.bpk";
 pub const OPTIMIZER_FILE: &str = "optimizer.bpk";
 pub const MEMORY_FILE: &str = "memory.bin";
+/// The best validation's networks, in a validated run once it has validated.
+pub const BEST_ONLINE_FILE: &str = "best-online.bpk";
+pub const BEST_TARGET_FILE: &str = "best-target.bpk";
 const FOLDER_PREFIX: &str = "resume-";
 
 /// The trainer's counters and random streams at a checkpoint.
@@ -45,6 +49,9 @@ pub struct TrainerState {
     pub envs_made: u64,
     pub rng: Pcg64Mcg,
     pub recent_scores: Vec<f32>,
+    /// Every validation so far (none in a run without validation).
+    #[serde(default)]
+    pub validations: Vec<Validation>,
     pub lanes: Vec<LaneState>,
 }
 
@@ -68,6 +75,13 @@ pub struct ResumeFiles {
     pub target: Vec<u8>,
     pub optimizer: Vec<u8>,
     pub memory: Vec<u8>,
+    pub best: Option<BestFiles>,
+}
+
+/// The best validation's networks, serialised.
+pub struct BestFiles {
+    pub online: Vec<u8>,
+    pub target: Vec<u8>,
 }
 
 /// Writes the folder for `files` in `run_dir`; returns its name.
@@ -87,6 +101,10 @@ pub fn write(run_dir: &Path, files: &ResumeFiles) -> anyhow::Result<String> {
         (MEMORY_FILE, &files.memory),
     ] {
         write_synced(&partial.join(file), bytes)?;
+    }
+    if let Some(best) = &files.best {
+        write_synced(&partial.join(BEST_ONLINE_FILE), &best.online)?;
+        write_synced(&partial.join(BEST_TARGET_FILE), &best.target)?;
     }
     sync_folder(&partial);
     // A folder of this name is left from a write whose checkpoint record never followed

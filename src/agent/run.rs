@@ -28,6 +28,12 @@ pub const TARGET_FILE: &str = "target.bpk";
 pub const CHECKPOINT_FILE: &str = "checkpoint.toml";
 pub const METRICS_FILE: &str = "metrics.csv";
 pub const EVAL_FILE: &str = "eval.json";
+/// Every validation of the run (a run with validation on).
+pub const VALIDATION_FILE: &str = "validation.json";
+/// A finished validated run's last networks (`model.bpk` and `target.bpk` hold the
+/// best-validated pair, which may be earlier ones).
+pub const LAST_MODEL_FILE: &str = "last-model.bpk";
+pub const LAST_TARGET_FILE: &str = "last-target.bpk";
 pub const LOCK_FILE: &str = "train.lock";
 
 /// Locks `dir` for the training process that holds the returned file (the OS lets go when
@@ -78,6 +84,10 @@ pub struct CheckpointInfo {
     /// in runs written before resuming existed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub resume: Option<String>,
+    /// The env step of the validation whose networks `model.bpk` holds, once a validated
+    /// run is finished (none: its last networks).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_env_step: Option<u64>,
 }
 
 /// The run directory's checkpoint record; `None` before the first checkpoint.
@@ -165,12 +175,38 @@ pub struct Model {
     pub target: Option<QNetwork>,
 }
 
+/// Which of a run's networks to load.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Networks {
+    /// What the run delivers (`model.bpk`): the best-validated networks, else the last.
+    #[default]
+    Delivered,
+    /// A validated run's last networks.
+    Last,
+}
+
 impl Model {
+    /// The networks the run delivers.
     pub fn load(dir: &Path, device: &Device) -> anyhow::Result<Self> {
+        Self::load_networks(dir, Networks::Delivered, device)
+    }
+
+    pub fn load_networks(dir: &Path, which: Networks, device: &Device) -> anyhow::Result<Self> {
         let run = read_run_config(dir)?;
         let fresh = || QNetwork::new(&run.train.network, run.channels, device, 0);
-        let network = load_network(&dir.join(MODEL_FILE), fresh())?;
-        let target_path = dir.join(TARGET_FILE);
+        let (model_file, target_file) = match which {
+            Networks::Delivered => (MODEL_FILE, TARGET_FILE),
+            Networks::Last => (LAST_MODEL_FILE, LAST_TARGET_FILE),
+        };
+        let model_path = dir.join(model_file);
+        anyhow::ensure!(
+            which == Networks::Delivered || model_path.exists(),
+            "{}: no last networks apart from the model (the run is unfinished or was \
+             not validated)",
+            dir.display()
+        );
+        let network = load_network(&model_path, fresh())?;
+        let target_path = dir.join(target_file);
         let target = match target_path.exists() {
             true => Some(load_network(&target_path, fresh())?),
             false => None,

@@ -19,9 +19,11 @@
 //!         loss <- sum_d mean over users of w m_d Huber(y - Q_d(s, a_d))  component_loss
 //!         Adam step on loss; priorities <- mean_d |y - Q_d|     ReplayMemory::update_priorities
 //!     at each multiple of `target_update` passed: Q_target <- Q  Learner::update_target
+//!     at each multiple of `validation.every`, and at the end:    Trainer::validate
+//!         score the greedy policy; keep Q, Q_target if the best
 //!     at each multiple of `checkpoint_every`: the networks, and  Trainer::checkpoint,
 //!         all that resuming needs                               resume::write
-//! evaluate the greedy policy                                    Trainer::evaluate
+//! deliver the best-validated networks (else the last); evaluate  Trainer::evaluate
 //! ```
 //!
 //! Beside this file: `options` (what a run is given: `TrainOptions::fresh_network`),
@@ -37,10 +39,11 @@ use rand_pcg::Pcg64Mcg;
 
 use super::action::{ComponentAction, available_bits};
 use super::batch::InputSpec;
-use super::evaluation::evaluate_run;
+use super::evaluation::{Validation, evaluate_run, validate_policy};
 use super::lane::Lane;
 use super::learner::Learner;
 use super::metrics::{EpisodeContext, MetricsRow};
+use super::network::QNetwork;
 use super::options::TrainOptions;
 use super::policy::{Decision, Exploration, Policy};
 use super::replay::{ReplayMemory, Transition};
@@ -64,8 +67,21 @@ pub struct Trainer {
     pub(super) envs_made: u64,
     pub(super) metrics: Option<csv::Writer<std::fs::File>>,
     pub(super) recent_scores: VecDeque<f32>,
+    /// Every validation so far, in order.
+    pub(super) validations: Vec<Validation>,
+    /// The best validation's networks: what the run delivers.
+    pub(super) best: Option<BestNetworks>,
     /// Held while this trainer writes its run directory.
     pub(super) _lock: Option<std::fs::File>,
+}
+
+/// The networks at the best validation so far.
+#[derive(Clone)]
+pub(super) struct BestNetworks {
+    pub env_step: u64,
+    pub score: f64,
+    pub online: QNetwork,
+    pub target: QNetwork,
 }
 
 pub(super) const STOPPED: &str = "training stopped, the last checkpoint is kept";
@@ -131,6 +147,8 @@ impl Trainer {
             envs_made,
             metrics,
             recent_scores: Default::default(),
+            validations: Vec::new(),
+            best: None,
             _lock: lock,
             options,
         })
@@ -175,6 +193,24 @@ impl Trainer {
             self.input.clone(),
             self.learner.rule(),
         )
+    }
+
+    /// The policy the run delivers: the best validation's networks, else the acting ones.
+    pub fn delivered_policy(&self) -> Policy {
+        match &self.best {
+            Some(best) => Policy::new(
+                &best.online,
+                Some(&best.target),
+                self.input.clone(),
+                self.learner.rule(),
+            ),
+            None => self.policy(),
+        }
+    }
+
+    /// Every validation so far, in order.
+    pub fn validations(&self) -> &[Validation] {
+        &self.validations
     }
 
     /// One step of every environment, then the learning batches and target copies due.
@@ -316,17 +352,28 @@ impl Trainer {
         progress: &indicatif::ProgressBar,
     ) -> anyhow::Result<(Trainer, Vec<EvalRow>)> {
         let every = self.options.config.checkpoint_every;
+        let validation = self.options.config.validation.clone();
         while self.env_steps < self.options.steps {
             let before = self.env_steps;
             let records = self.step()?;
             self.write_metrics(&records)?;
+            let ending = self.env_steps >= self.options.steps;
+            if validation.enabled()
+                && (ending || crossed(before, self.env_steps, validation.every) > 0)
+            {
+                self.validate()?;
+            }
             if crossed(before, self.env_steps, every) > 0 {
                 self.checkpoint(false)?;
             }
             progress.set_position(self.env_steps.min(self.options.steps));
             if let Some(score) = self.recent_score() {
+                let best = match &self.best {
+                    Some(b) => format!("  best validation {:.3} at {}", b.score, b.env_step),
+                    None => String::new(),
+                };
                 progress.set_message(format!(
-                    "score(100) {score:.2}  eps {:.3}  episodes {}",
+                    "score(100) {score:.2}  eps {:.3}  episodes {}{best}",
                     self.epsilon(),
                     self.episodes
                 ));
@@ -338,8 +385,35 @@ impl Trainer {
         Ok((self, rows))
     }
 
-    /// Greedy evaluation on every training scenario; written to the run directory.
+    /// Validates the greedy policy now; its networks become the best if they beat every
+    /// earlier validation. All validations are written to the run directory.
+    fn validate(&mut self) -> anyhow::Result<()> {
+        let validation = validate_policy(&self.policy(), &self.options, self.env_steps)?;
+        if self
+            .best
+            .as_ref()
+            .is_none_or(|b| validation.score > b.score)
+        {
+            self.best = Some(BestNetworks {
+                env_step: validation.env_step,
+                score: validation.score,
+                online: self.learner.online.clone(),
+                target: self.learner.target.clone(),
+            });
+        }
+        self.validations.push(validation);
+        if let Some(dir) = &self.options.out {
+            run::write_atomic(
+                &dir.join(run::VALIDATION_FILE),
+                serde_json::to_string_pretty(&self.validations)?.as_bytes(),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Greedy evaluation of the delivered policy on every training scenario; written to
+    /// the run directory.
     pub fn evaluate(&self) -> anyhow::Result<Vec<EvalRow>> {
-        evaluate_run(&self.policy(), &self.options)
+        evaluate_run(&self.delivered_policy(), &self.options)
     }
 }

@@ -141,12 +141,14 @@ pub fn bench_checkpoint(
             envs_made: 1,
             rng: rng.clone(),
             recent_scores: Vec::new(),
+            validations: Vec::new(),
             lanes: Vec::new(),
         },
         online: run::network_bytes(&learner.online)?,
         target: run::network_bytes(&learner.target)?,
         optimizer: learner.optimizer_bytes()?,
         memory: memory.to_bytes()?,
+        best: None,
     };
     let name = resume::write(&dir, &files)?;
     let write_s = start.elapsed().as_secs_f64();

@@ -4,6 +4,7 @@ use std::time::Instant;
 use anyhow::Context as _;
 use clap::Args;
 use skirmish::agent::policy::DqnPlayer;
+use skirmish::agent::run::Networks;
 use skirmish::agent::{DeviceChoice, Model, device};
 use skirmish::eval::{Comparison, Contender, ReferenceTable, compare, markdown, score_table};
 use skirmish::players::Scripted;
@@ -25,6 +26,9 @@ pub struct EvalArgs {
     /// Trained model(s): run directories written by `train`.
     #[arg(long, value_delimiter = ',')]
     model: Vec<PathBuf>,
+    /// Score validated runs' last networks instead of the best-validated ones they deliver.
+    #[arg(long, requires = "model")]
+    last: bool,
     /// Exploration for models (0: greedy).
     #[arg(long, default_value_t = 0.0)]
     epsilon: f64,
@@ -110,7 +114,13 @@ pub fn run(args: EvalArgs, context: &Context) -> anyhow::Result<()> {
         eprintln!("{line}");
         args.model
             .iter()
-            .map(|dir| Model::load(dir, &device))
+            .map(|dir| {
+                let which = match args.last {
+                    true => Networks::Last,
+                    false => Networks::Delivered,
+                };
+                Model::load_networks(dir, which, &device)
+            })
             .collect::<anyhow::Result<Vec<_>>>()?
     };
     let contenders: Vec<Contender> = args
@@ -118,7 +128,10 @@ pub fn run(args: EvalArgs, context: &Context) -> anyhow::Result<()> {
         .iter()
         .map(|&player| Contender::scripted(player))
         .chain(models.iter().zip(&args.model).map(|(model, dir)| {
-            let name = dir.display().to_string();
+            let name = match args.last {
+                true => format!("{} (last)", dir.display()),
+                false => dir.display().to_string(),
+            };
             Contender::new(name.clone(), move |scenario| {
                 let adapted = model.adapt(scenario)?;
                 let policy = model.policy(&adapted);

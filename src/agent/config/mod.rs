@@ -24,6 +24,36 @@ pub struct TrainConfig {
     pub checkpoint_every: u64,
     /// Greedy evaluation episodes per training scenario at the end of a run.
     pub eval_episodes: u32,
+    /// Greedy validation during the run, and the run delivering its best-validated model.
+    #[serde(default)]
+    pub validation: ValidationConfig,
+}
+
+/// Model selection by validation (as Stable-Baselines3's `EvalCallback` keeps its best
+/// model): every `every` env steps and at the end, the greedy policy plays `episodes`
+/// episodes per training scenario, drawn from a random stream of their own (never the
+/// final evaluation's or an experiment's), and the run delivers the networks that scored
+/// best, the earliest on ties. `every = 0`: off, the run delivers its last networks.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ValidationConfig {
+    pub every: u64,
+    pub episodes: u32,
+}
+
+impl Default for ValidationConfig {
+    fn default() -> Self {
+        Self {
+            every: 0,
+            episodes: 100,
+        }
+    }
+}
+
+impl ValidationConfig {
+    pub fn enabled(&self) -> bool {
+        self.every > 0
+    }
 }
 
 /// The reference architecture with every size a parameter.
@@ -292,6 +322,12 @@ impl TrainConfig {
             return fail(
                 "learning",
                 "learning_rate must be > 0 and discount in 0..=1",
+            );
+        }
+        if self.validation.enabled() && self.validation.episodes == 0 {
+            return fail(
+                "validation.episodes",
+                "must be positive when validation is on",
             );
         }
         if self.replay.capacity < l.batch_size {

@@ -2,7 +2,7 @@
 
 use super::{
     ConvBlock, ExplorationConfig, LearningConfig, LossFormula, NetworkConfig, ReplayConfig,
-    Schedule, ScreenHeads, Scripted, Selection, TrainConfig,
+    Schedule, ScreenHeads, Scripted, Selection, TrainConfig, ValidationConfig,
 };
 
 /// The presets `--preset` names.
@@ -59,6 +59,7 @@ impl TrainConfig {
             envs: 8,
             checkpoint_every: 50_000,
             eval_episodes: 1000,
+            validation: ValidationConfig::default(),
         }
     }
 

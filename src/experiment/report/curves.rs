@@ -110,3 +110,39 @@ pub(super) fn plot_group(
     )?;
     Ok([reward, functions, greedy, values])
 }
+
+/// The validation scores of a group's validated replicates, if any were validated.
+pub(super) fn plot_validation(
+    plan: &Plan,
+    group: &Group,
+    facts: &[RunFacts],
+) -> anyhow::Result<Option<PathBuf>> {
+    if facts.iter().all(|f| f.validations.is_empty()) {
+        return Ok(None);
+    }
+    let lines: Vec<Line> = group
+        .seeds
+        .iter()
+        .zip(facts)
+        .map(|(seed, f)| Line {
+            label: format!("seed {seed}"),
+            points: f
+                .validations
+                .iter()
+                .map(|v| (v.env_step as f64, v.score))
+                .collect(),
+        })
+        .collect();
+    let path = plan
+        .out
+        .join(PLOTS_DIR)
+        .join(format!("{}-validation.png", file_name(&group.name)));
+    line_chart(
+        &path,
+        &format!("{}: greedy validation score", group.name),
+        "score (win + draw / 2)",
+        &lines,
+        None,
+    )?;
+    Ok(Some(path))
+}

@@ -6,7 +6,8 @@ use anyhow::Context;
 use serde::Deserialize;
 
 use super::super::jobs::{finished_checkpoint, read_json};
-use crate::agent::run::{EVAL_FILE, METRICS_FILE};
+use crate::agent::Validation;
+use crate::agent::run::{EVAL_FILE, METRICS_FILE, VALIDATION_FILE};
 use crate::eval::EvalRow;
 use crate::sim::Outcome;
 
@@ -72,15 +73,21 @@ pub(super) fn smoothed(episodes: &[Episode], value: impl Fn(&Episode) -> f64) ->
 pub(super) struct RunFacts {
     pub(super) episodes: Vec<Episode>,
     pub(super) env_steps: Option<u64>,
+    /// The validation step whose networks the run delivers (none: its last).
+    pub(super) model_env_step: Option<u64>,
     pub(super) greedy: Vec<EvalRow>,
+    pub(super) validations: Vec<Validation>,
 }
 
 impl RunFacts {
     pub(super) fn read(dir: &Path) -> Self {
+        let checkpoint = finished_checkpoint(dir);
         Self {
             episodes: read_metrics(dir).unwrap_or_default(),
-            env_steps: finished_checkpoint(dir).map(|c| c.env_steps),
+            env_steps: checkpoint.as_ref().map(|c| c.env_steps),
+            model_env_step: checkpoint.and_then(|c| c.model_env_step),
             greedy: read_json(&dir.join(EVAL_FILE)).unwrap_or_default(),
+            validations: read_json(&dir.join(VALIDATION_FILE)).unwrap_or_default(),
         }
     }
 
@@ -88,6 +95,17 @@ impl RunFacts {
         let last = &self.episodes[self.episodes.len().saturating_sub(WINDOW)..];
         (!last.is_empty())
             .then(|| last.iter().map(|e| e.outcome.score()).sum::<f64>() / last.len() as f64)
+    }
+
+    /// Which networks the run delivers: its last, or a validation's (with its score).
+    pub(super) fn delivered(&self) -> String {
+        let Some(step) = self.model_env_step else {
+            return "last".into();
+        };
+        match self.validations.iter().find(|v| v.env_step == step) {
+            Some(v) => format!("step {step} (validation {:.3})", v.score),
+            None => format!("step {step}"),
+        }
     }
 
     pub(super) fn final_reward(&self) -> Option<f64> {

@@ -12,7 +12,7 @@ use anyhow::Context;
 
 use super::jobs::{SelectionRecord, finished_checkpoint, read_json};
 use super::plan::{JobKind, Plan};
-use curves::plot_group;
+use curves::{plot_group, plot_validation};
 use evaluation::{evaluation_section, stored};
 use facts::RunFacts;
 
@@ -116,7 +116,8 @@ pub fn write_report(plan: &Plan, command_line: &str) -> anyhow::Result<(PathBuf,
 
     md += "## Training runs\n\n";
     md += "Training score: wins + draws / 2 over the last 100 training episodes (exploring); \
-           greedy: the run's own final evaluation (`eval.json`).\n\n";
+           delivered: the networks the run delivers, its last or (validated runs) the \
+           best-validated ones; greedy: their final evaluation (`eval.json`).\n\n";
     let header: Vec<String> = [
         "group",
         "model",
@@ -124,6 +125,7 @@ pub fn write_report(plan: &Plan, command_line: &str) -> anyhow::Result<(PathBuf,
         "env steps",
         "episodes",
         "training score",
+        "delivered",
         "greedy",
     ]
     .map(String::from)
@@ -144,6 +146,7 @@ pub fn write_report(plan: &Plan, command_line: &str) -> anyhow::Result<(PathBuf,
                 f.env_steps.map_or("–".into(), |s| s.to_string()),
                 f.episodes.len().to_string(),
                 score(f.training_score()),
+                f.delivered(),
                 if greedy.is_empty() {
                     "–".into()
                 } else {
@@ -235,6 +238,9 @@ pub fn write_report(plan: &Plan, command_line: &str) -> anyhow::Result<(PathBuf,
             plan.relative(&greedy),
             plan.relative(&values)
         );
+        if let Some(validation) = plot_validation(plan, group, facts)? {
+            let _ = writeln!(md, "![validation]({})\n", plan.relative(&validation));
+        }
     }
     let path = out.join(REPORT_FILE);
     crate::agent::run::write_atomic(&path, md.as_bytes())?;
