@@ -76,7 +76,6 @@ pub struct Trainer {
 }
 
 /// The networks at the best validation so far.
-#[derive(Clone)]
 pub(super) struct BestNetworks {
     pub env_step: u64,
     pub score: f64,
