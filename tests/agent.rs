@@ -581,23 +581,17 @@ fn a_validated_run_delivers_its_best_validated_networks_and_keeps_its_last() {
         score_of(run::Networks::Last),
         validations.last().unwrap().score
     );
-    // The final evaluation scored the delivered model.
+    // The final evaluation (episodes of seed + 1) scored the delivered model.
     let eval: Vec<skirmish::eval::EvalRow> =
         serde_json::from_str(&std::fs::read_to_string(dir.join(run::EVAL_FILE)).unwrap()).unwrap();
     assert_eq!(eval, rows);
-    let delivered = Model::load(&dir, &Device::flex()).unwrap();
-    let scenario = delivered.adapt(&check.scenarios[0]).unwrap();
-    let again = evaluate_policy(
-        &delivered.policy(&scenario),
-        &scenario,
-        "trained",
-        16,
-        check.seed + 1,
-        0.0,
-        2,
-    )
-    .unwrap();
-    assert_eq!(again.score, rows[0].score);
+    let final_evaluation_of = |which| {
+        let model = Model::load_networks(&dir, which, &Device::flex()).unwrap();
+        let scenario = model.adapt(&check.scenarios[0]).unwrap();
+        let policy = model.policy(&scenario);
+        evaluate_policy(&policy, &scenario, "trained", 16, check.seed + 1, 0.0, 2).unwrap()
+    };
+    assert_eq!(final_evaluation_of(run::Networks::Delivered), rows[0]);
 
     // Validating draws nothing from the trainer's streams: without it the run trains the
     // same last networks.
@@ -605,16 +599,5 @@ fn a_validated_run_delivers_its_best_validated_networks_and_keeps_its_last() {
     unvalidated.validation = ValidationConfig::default();
     let plain = Trainer::new(options(&["32z"], unvalidated, steps)).unwrap();
     let (_, plain_rows) = plain.run(&indicatif::ProgressBar::hidden()).unwrap();
-    let last = Model::load_networks(&dir, run::Networks::Last, &Device::flex()).unwrap();
-    let last_row = evaluate_policy(
-        &last.policy(&scenario),
-        &scenario,
-        "trained",
-        16,
-        check.seed + 1,
-        0.0,
-        2,
-    )
-    .unwrap();
-    assert_eq!(last_row, plain_rows[0]);
+    assert_eq!(final_evaluation_of(run::Networks::Last), plain_rows[0]);
 }
