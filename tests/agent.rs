@@ -109,6 +109,7 @@ fn target_copy_and_checkpoint_round_trip_keep_q_values() {
     let probe: Vec<&SparseState> = states.iter().map(|s| &**s).collect();
     let q_of = |net: &QNetwork| reference_policy(net, &input).q_values(&probe);
     let before = q_of(&learner.online);
+    let (kept, shared) = (learner.online.snapshot(), learner.online.clone());
     for _ in 0..3 {
         let result = learner.learn(&refs, &vec![1.0; refs.len()]);
         assert!(result.loss.is_finite());
@@ -116,6 +117,12 @@ fn target_copy_and_checkpoint_round_trip_keep_q_values() {
     }
     let after = q_of(&learner.online);
     assert_ne!(before, after, "three Adam steps change the Q values");
+    assert_eq!(q_of(&kept), before, "a snapshot stays as it was");
+    assert_ne!(
+        q_of(&shared),
+        before,
+        "a clone shares BatchNorm's running statistics, which training moved"
+    );
     assert_eq!(
         q_of(&learner.target),
         before,
@@ -528,6 +535,34 @@ fn a_guide_replaces_random_exploring_actions_with_its_own() {
     assert!(
         guided > 0.95 && random < 0.3,
         "attack clicks on an enemy: guided {guided:.2}, random {random:.2}"
+    );
+}
+
+#[test]
+fn a_run_with_a_moving_average_delivers_it_and_trains_as_without() {
+    let _turn = serial();
+    let mut config = TrainConfig::tiny();
+    config.eval_episodes = 4;
+    let train = |ema_decay| {
+        let mut config = config.clone();
+        config.learning.ema_decay = ema_decay;
+        let trainer = Trainer::new(options(&["4m"], config, 1_500)).unwrap();
+        trainer.run(&indicatif::ProgressBar::hidden()).unwrap().0
+    };
+    let (plain, averaged) = (train(0.0), train(0.9));
+    let states = observed_states(&plain.policy().input, 6);
+    let probe: Vec<&SparseState> = states.iter().collect();
+    let q = |policy: Policy| policy.q_values(&probe);
+    assert_eq!(
+        q(averaged.policy()),
+        q(plain.policy()),
+        "the average neither acts nor gives TD targets"
+    );
+    assert_eq!(q(plain.delivered_policy()), q(plain.policy()));
+    assert_ne!(
+        q(averaged.delivered_policy()),
+        q(averaged.policy()),
+        "the run delivers the average, not the online network"
     );
 }
 

@@ -109,6 +109,27 @@ fn check_loads(dir: &Path) {
     }
 }
 
+/// The Q values of a finished validated run's last networks (with `ema_decay`, the last
+/// average) on a few states of 8m: equal only if the networks are.
+fn last_q_values(dir: &Path) -> Vec<skirmish::agent::greedy::QRow> {
+    let device = burn::tensor::Device::flex();
+    let model = Model::load_networks(dir, run::Networks::Last, &device).unwrap();
+    let scenario = model.adapt(&common::scenario("8m")).unwrap();
+    let policy = model.policy(&scenario);
+    let mut env = skirmish::env::Env::new(scenario, 5);
+    let mut player = skirmish::players::Scripted::Ra.player(1);
+    let mut step = env.reset();
+    let states: Vec<_> = (0..8)
+        .map(|_| {
+            let compact = step.observation.compact(&policy.input.features);
+            let state = skirmish::env::SparseState::from_compact(&compact);
+            step = env.step(&player.act(&step.observation)).unwrap();
+            state
+        })
+        .collect();
+    policy.q_values(&states.iter().collect::<Vec<_>>())
+}
+
 /// The "N env steps, N episodes, N learner updates" line a finished run prints.
 fn counts(stderr: &str) -> String {
     let line = stderr
@@ -217,12 +238,14 @@ fn ten_kills_at_random_moments_all_recover_and_the_run_ends_as_an_uninterrupted_
 #[test]
 fn a_run_resumed_at_a_checkpoint_boundary_matches_the_uninterrupted_run() {
     let root = common::fresh_dir("boundary");
-    // Validated every 240 env steps: the resume at 800 must bring back the best networks
-    // (of 240, 480 or 720) and the validations so far.
+    // Validated every 240 env steps, delivering a moving average: the resume at 800 must
+    // bring back the best networks (of 240, 480 or 720), the validations so far and the
+    // average.
     let config = root.join("validated.toml");
     std::fs::write(
         &config,
-        "checkpoint_every = 80\n[validation]\nevery = 240\nepisodes = 4\n",
+        "checkpoint_every = 80\n[learning]\nema_decay = 0.999\n\
+         [validation]\nevery = 240\nepisodes = 4\n",
     )
     .unwrap();
     let (reference, reference_counts) = uninterrupted(&root, &config);
@@ -251,6 +274,7 @@ fn a_run_resumed_at_a_checkpoint_boundary_matches_the_uninterrupted_run() {
         info.model_env_step.is_some(),
         "a validated run names its model's step"
     );
+    assert_eq!(last_q_values(&dir), last_q_values(&reference));
     // A finished run says so and changes nothing.
     let again = finish(resume_run(&dir, Stdio::piped()));
     assert!(again.contains("finished at 2400 env steps"), "{again}");

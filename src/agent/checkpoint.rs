@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use burn::module::Module;
 
-use super::evaluation::{Validation, evaluate_run};
+use super::evaluation::{Validation, evaluate_run, is_better};
 use super::lane::Lane;
 use super::options::TrainOptions;
 use super::replay::ReplayMemory;
@@ -44,7 +44,7 @@ impl Trainer {
             (Some(best), true) => {
                 run::write_atomic(
                     &dir.join(LAST_MODEL_FILE),
-                    &run::network_bytes(&self.learner.online)?,
+                    &run::network_bytes(self.learner.policy_network())?,
                 )?;
                 run::write_atomic(
                     &dir.join(LAST_TARGET_FILE),
@@ -52,7 +52,7 @@ impl Trainer {
                 )?;
                 (&best.online, &best.target, Some(best.env_step))
             }
-            _ => (&self.learner.online, &self.learner.target, None),
+            _ => (self.learner.policy_network(), &self.learner.target, None),
         };
         save_checkpoint(
             dir,
@@ -101,6 +101,10 @@ impl Trainer {
             target: run::network_bytes(&self.learner.target)?,
             optimizer: self.learner.optimizer_bytes()?,
             memory: self.memory.to_bytes()?,
+            averaged: match &self.learner.averaged {
+                Some(averaged) => Some(run::network_bytes(averaged)?),
+                None => None,
+            },
         })
     }
 
@@ -143,10 +147,17 @@ impl Trainer {
             options.fresh_network(&input),
         )?;
         let target = run::load_network(&folder.join(resume::TARGET_FILE), online.valid())?;
+        let averaged = match config.learning.ema_decay > 0.0 {
+            true => Some(run::load_network(
+                &folder.join(resume::AVERAGED_FILE),
+                online.valid(),
+            )?),
+            false => None,
+        };
         let mut learner = options.learner(online, &input);
         let optimizer_path = folder.join(resume::OPTIMIZER_FILE);
         learner
-            .restore(target, run::read(&optimizer_path)?)
+            .restore(target, run::read(&optimizer_path)?, averaged)
             .with_context(|| optimizer_path.display().to_string())?;
         let memory_path = folder.join(resume::MEMORY_FILE);
         let (capacity, priorities) = (config.replay.capacity, config.replay.priorities());
@@ -204,14 +215,13 @@ impl Trainer {
     }
 }
 
-/// The validation whose networks are the best: the first of the highest score, as
-/// [`Trainer`] keeps them.
+/// The validation whose networks are the best, as [`Trainer`] keeps them.
 fn best_validation(validations: &[Validation]) -> Option<&Validation> {
     validations
         .iter()
-        .fold(None, |best: Option<&Validation>, v| match best {
-            Some(b) if b.score >= v.score => Some(b),
-            _ => Some(v),
+        .fold(None, |best, v| match is_better(v, best.map(|b| b.score)) {
+            true => Some(v),
+            false => best,
         })
 }
 

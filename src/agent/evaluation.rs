@@ -29,26 +29,44 @@ pub fn validate_policy(
     options: &TrainOptions,
     env_step: u64,
 ) -> anyhow::Result<Validation> {
-    let rows = options
-        .scenarios
-        .iter()
-        .map(|scenario| {
-            evaluate_policy(
-                policy,
-                &options.config.network.observe(scenario),
-                "trained",
-                options.config.validation.episodes,
-                options.seed ^ VALIDATION_SALT,
-                0.0,
-                options.threads,
-            )
-        })
-        .collect::<anyhow::Result<Vec<_>>>()?;
+    let episodes = options.config.validation.episodes;
+    let rows = greedy_rows(policy, options, episodes, options.seed ^ VALIDATION_SALT)?;
     Ok(Validation {
         env_step,
         score: rows.iter().map(|r| r.score).sum::<f64>() / rows.len() as f64,
         rows,
     })
+}
+
+/// Whether `validation` takes the best model's place from `best`: only by scoring more,
+/// so the earliest of equal scores stays.
+pub(super) fn is_better(validation: &Validation, best: Option<f64>) -> bool {
+    best.is_none_or(|best| validation.score > best)
+}
+
+/// The greedy policy's score table rows on every training scenario of `options`.
+fn greedy_rows(
+    policy: &Policy,
+    options: &TrainOptions,
+    episodes: u32,
+    seed: u64,
+) -> anyhow::Result<Vec<EvalRow>> {
+    options
+        .scenarios
+        .iter()
+        .map(|scenario| {
+            let scenario = options.config.network.observe(scenario);
+            evaluate_policy(
+                policy,
+                &scenario,
+                "trained",
+                episodes,
+                seed,
+                0.0,
+                options.threads,
+            )
+        })
+        .collect()
 }
 
 /// A policy's score table row on `scenario` (already at the policy's screen size): the
@@ -75,19 +93,8 @@ pub(super) fn evaluate_run(
     policy: &Policy,
     options: &TrainOptions,
 ) -> anyhow::Result<Vec<EvalRow>> {
-    let mut rows = Vec::new();
-    for scenario in &options.scenarios {
-        let scenario = options.config.network.observe(scenario);
-        rows.push(evaluate_policy(
-            policy,
-            &scenario,
-            "trained",
-            options.config.eval_episodes,
-            options.seed.wrapping_add(1),
-            0.0,
-            options.threads,
-        )?);
-    }
+    let (episodes, seed) = (options.config.eval_episodes, options.seed.wrapping_add(1));
+    let rows = greedy_rows(policy, options, episodes, seed)?;
     if let Some(dir) = &options.out {
         run::write_atomic(
             &dir.join(EVAL_FILE),

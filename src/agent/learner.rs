@@ -103,10 +103,12 @@ pub struct BatchResult {
     pub td: Vec<f32>,
 }
 
-/// The online network with its optimizer, and the target network.
+/// The online network with its optimizer, the target network, and the online network's
+/// moving average (`ema_decay > 0`).
 pub struct Learner {
     pub online: QNetwork,
     pub target: QNetwork,
+    pub averaged: Option<QNetwork>,
     optimizer: ModuleOptimizer,
     config: LearningConfig,
     heads: ScreenHeads,
@@ -127,6 +129,7 @@ impl Learner {
         let optimizer = Self::adam(&config);
         Self {
             target: online.valid(),
+            averaged: (config.ema_decay > 0.0).then(|| online.valid()),
             online,
             optimizer,
             config,
@@ -152,15 +155,26 @@ impl Learner {
             .to_vec())
     }
 
-    /// Continues where a checkpoint stopped: its target network and optimizer state (the
-    /// online network is the one this learner was made with).
-    pub fn restore(&mut self, target: QNetwork, optimizer: Vec<u8>) -> anyhow::Result<()> {
+    /// Continues where a checkpoint stopped: its target network, optimizer state and
+    /// moving average (the online network is the one this learner was made with).
+    pub fn restore(
+        &mut self,
+        target: QNetwork,
+        optimizer: Vec<u8>,
+        averaged: Option<QNetwork>,
+    ) -> anyhow::Result<()> {
         let record = OptimizerRecord::from_bytes(Bytes::from_bytes_vec(optimizer))
             .map_err(|e| anyhow::anyhow!("not an optimizer state: {e:?}"))?;
         let fresh = Self::adam(&self.config);
         self.optimizer = std::mem::replace(&mut self.optimizer, fresh).load_record(record);
         self.target = target;
+        self.averaged = averaged;
         Ok(())
+    }
+
+    /// The network a run validates and delivers: the moving average, else the online one.
+    pub fn policy_network(&self) -> &QNetwork {
+        self.averaged.as_ref().unwrap_or(&self.online)
     }
 
     pub fn update_target(&mut self) {
@@ -236,6 +250,9 @@ impl Learner {
         self.online = self
             .optimizer
             .step(self.config.learning_rate, self.online.clone(), grads);
+        if let Some(averaged) = self.averaged.take() {
+            self.averaged = Some(averaged.averaged_toward(&self.online, self.config.ema_decay));
+        }
         BatchResult {
             loss: loss.into_scalar::<f32>(),
             td: td.into_data().try_to_vec::<f32>().expect("f32 priorities"),

@@ -1,7 +1,7 @@
 //! The component-action dueling Q network (docs/agent.md, "The algorithm"): a shared
 //! convolutional trunk, a value branch, and one advantage branch per action component.
 
-use burn::module::Module;
+use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::pool::{MaxPool2d, MaxPool2dConfig};
 use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig, PaddingConfig2d};
@@ -217,6 +217,48 @@ impl QNetwork {
             ],
         }
     }
+
+    /// A copy that stays as it is: a clone shares BatchNorm's running statistics, which
+    /// training updates in place.
+    pub fn snapshot(&self) -> Self {
+        self.valid()
+    }
+
+    /// One step of an exponential moving average of `current`'s parameters and running
+    /// statistics: each becomes `decay * self + (1 - decay) * current`.
+    pub fn averaged_toward(self, current: &QNetwork, decay: f64) -> Self {
+        struct Average {
+            current: std::vec::IntoIter<Tensor<1>>,
+            decay: f64,
+        }
+        impl ModuleMapper for Average {
+            fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+                let current = self.current.next().expect("the same architecture");
+                let decay = self.decay;
+                param.map(|mine| {
+                    let current = current.reshape(mine.shape());
+                    mine.mul_scalar(decay) + current.mul_scalar(1.0 - decay)
+                })
+            }
+        }
+        self.map(&mut Average {
+            current: current.valid().flat_parameters().into_iter(),
+            decay,
+        })
+    }
+
+    /// Every parameter and running statistic, flattened, in the module's visiting order.
+    fn flat_parameters(&self) -> Vec<Tensor<1>> {
+        struct Collect(Vec<Tensor<1>>);
+        impl ModuleVisitor for Collect {
+            fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+                self.0.push(param.val().flatten(0, D - 1));
+            }
+        }
+        let mut collect = Collect(Vec::new());
+        self.visit(&mut collect);
+        collect.0
+    }
 }
 
 #[cfg(test)]
@@ -234,6 +276,24 @@ mod tests {
         assert_eq!(values(y.clone().inner()), vec![1.0, -2.0, 3.0]);
         let grads = (y * 2.0).sum().backward();
         assert_eq!(values(x.grad(&grads).unwrap()), vec![0.5, 0.5, 0.5]);
+    }
+
+    #[test]
+    fn the_moving_average_moves_every_parameter_by_the_decay() {
+        let input = tiny_input(&scenario("4m"));
+        let (device, config) = (Device::flex(), TrainConfig::tiny().network);
+        let average = QNetwork::new(&config, input.channels, &device, 0);
+        let current = QNetwork::new(&config, input.channels, &device, 1);
+        let flat = |n: &QNetwork| -> Vec<f32> {
+            n.flat_parameters().into_iter().flat_map(values).collect()
+        };
+        let (before, now) = (flat(&average), flat(&current));
+        let moved = flat(&average.averaged_toward(&current, 0.25));
+        assert_eq!(moved.len(), before.len());
+        assert!(before.iter().zip(&now).any(|(a, b)| a != b));
+        for ((a, b), m) in before.iter().zip(&now).zip(&moved) {
+            assert!(close(*m, 0.25 * a + 0.75 * b, 1e-6), "{m} from {a} and {b}");
+        }
     }
 
     #[test]

@@ -8,6 +8,7 @@ use rand_pcg::Pcg64Mcg;
 
 use super::action::{COMPONENTS, ComponentAction, available_bits};
 use super::batch::{InputSpec, state_batch};
+use super::config::Selection;
 use super::greedy::{Greedy, GreedyRule, QRow, first_of_ties};
 use super::network::QNetwork;
 use crate::env::{Action, FunctionId, Observation, SparseState};
@@ -89,15 +90,17 @@ impl Policy {
         self.network.forward(x).rows()
     }
 
-    /// Per state, the chooser's and the evaluator's Q values.
+    /// Per state, the chooser's and the evaluator's Q values. Only joint selection acts
+    /// on the evaluator's, so under the function head's rule the chooser stands in for it
+    /// (one forward pass instead of two; `Greedy::values` are then the chooser's).
     fn both_q_values(&self, states: &[&SparseState]) -> Vec<(QRow, QRow)> {
         let chooser = self.q_values(states);
-        match &self.evaluator {
-            Some(network) => {
+        match (&self.evaluator, self.rule.selection) {
+            (Some(network), Selection::Joint) => {
                 let x = state_batch(states.iter().copied(), &self.input, &self.device);
                 chooser.into_iter().zip(network.forward(x).rows()).collect()
             }
-            None => chooser.into_iter().map(|q| (q.clone(), q)).collect(),
+            _ => chooser.into_iter().map(|q| (q.clone(), q)).collect(),
         }
     }
 

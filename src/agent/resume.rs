@@ -32,6 +32,8 @@ pub const MEMORY_FILE: &str = "memory.bin";
 /// The best validation's networks, in a validated run once it has validated.
 pub const BEST_ONLINE_FILE: &str = "best-online.bpk";
 pub const BEST_TARGET_FILE: &str = "best-target.bpk";
+/// The online network's moving average, in a run with `learning.ema_decay > 0`.
+pub const AVERAGED_FILE: &str = "averaged.bpk";
 const FOLDER_PREFIX: &str = "resume-";
 
 /// The trainer's counters and random streams at a checkpoint.
@@ -75,6 +77,7 @@ pub struct ResumeFiles {
     pub target: Vec<u8>,
     pub optimizer: Vec<u8>,
     pub memory: Vec<u8>,
+    pub averaged: Option<Vec<u8>>,
     pub best: Option<BestFiles>,
 }
 
@@ -101,6 +104,9 @@ pub fn write(run_dir: &Path, files: &ResumeFiles) -> anyhow::Result<String> {
         (MEMORY_FILE, &files.memory),
     ] {
         write_synced(&partial.join(file), bytes)?;
+    }
+    if let Some(averaged) = &files.averaged {
+        write_synced(&partial.join(AVERAGED_FILE), averaged)?;
     }
     if let Some(best) = &files.best {
         write_synced(&partial.join(BEST_ONLINE_FILE), &best.online)?;

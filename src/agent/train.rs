@@ -18,12 +18,14 @@
 //!         y  <- R + gamma^n (1 - done) mean_d m'_d Q_target_d(s', a'_d)
 //!         loss <- sum_d mean over users of w m_d Huber(y - Q_d(s, a_d))  component_loss
 //!         Adam step on loss; priorities <- mean_d |y - Q_d|     ReplayMemory::update_priorities
+//!         Q_avg <- decay Q_avg + (1 - decay) Q (if ema_decay > 0) QNetwork::averaged_toward
 //!     at each multiple of `target_update` passed: Q_target <- Q  Learner::update_target
 //!     at each multiple of `validation.every`, and at the end:    Trainer::validate
-//!         score the greedy policy; keep Q, Q_target if the best
+//!         score the greedy policy of Q_avg (else Q); keep it and
+//!         Q_target if the best
 //!     at each multiple of `checkpoint_every`: the networks, and  Trainer::checkpoint,
 //!         all that resuming needs                               resume::write
-//! deliver the best-validated networks (else the last); evaluate  Trainer::evaluate
+//! deliver the best-validated networks (else Q_avg or Q); evaluate  Trainer::evaluate
 //! ```
 //!
 //! Beside this file: `options` (what a run is given: `TrainOptions::fresh_network`),
@@ -39,7 +41,7 @@ use rand_pcg::Pcg64Mcg;
 
 use super::action::{ComponentAction, available_bits};
 use super::batch::InputSpec;
-use super::evaluation::{Validation, evaluate_run, validate_policy};
+use super::evaluation::{Validation, evaluate_run, is_better, validate_policy};
 use super::lane::Lane;
 use super::learner::Learner;
 use super::metrics::{EpisodeContext, MetricsRow};
@@ -79,6 +81,7 @@ pub struct Trainer {
 pub(super) struct BestNetworks {
     pub env_step: u64,
     pub score: f64,
+    /// The policy network: the online one, or its moving average.
     pub online: QNetwork,
     pub target: QNetwork,
 }
@@ -186,25 +189,31 @@ impl Trainer {
 
     /// The acting policy: the online network chooses, the target network values.
     pub fn policy(&self) -> Policy {
+        self.policy_of(&self.learner.online, &self.learner.target)
+    }
+
+    /// The policy the run validates: the policy network (the online network's moving
+    /// average, else the online network) chooses, the target network values.
+    fn validated_policy(&self) -> Policy {
+        self.policy_of(self.learner.policy_network(), &self.learner.target)
+    }
+
+    /// The policy the run delivers: the best validation's networks, else the policy
+    /// network now.
+    pub fn delivered_policy(&self) -> Policy {
+        match &self.best {
+            Some(best) => self.policy_of(&best.online, &best.target),
+            None => self.validated_policy(),
+        }
+    }
+
+    fn policy_of(&self, chooser: &QNetwork, evaluator: &QNetwork) -> Policy {
         Policy::new(
-            &self.learner.online,
-            Some(&self.learner.target),
+            chooser,
+            Some(evaluator),
             self.input.clone(),
             self.learner.rule(),
         )
-    }
-
-    /// The policy the run delivers: the best validation's networks, else the acting ones.
-    pub fn delivered_policy(&self) -> Policy {
-        match &self.best {
-            Some(best) => Policy::new(
-                &best.online,
-                Some(&best.target),
-                self.input.clone(),
-                self.learner.rule(),
-            ),
-            None => self.policy(),
-        }
     }
 
     /// Every validation so far, in order.
@@ -387,17 +396,13 @@ impl Trainer {
     /// Validates the greedy policy now; its networks become the best if they beat every
     /// earlier validation. All validations are written to the run directory.
     fn validate(&mut self) -> anyhow::Result<()> {
-        let validation = validate_policy(&self.policy(), &self.options, self.env_steps)?;
-        if self
-            .best
-            .as_ref()
-            .is_none_or(|b| validation.score > b.score)
-        {
+        let validation = validate_policy(&self.validated_policy(), &self.options, self.env_steps)?;
+        if is_better(&validation, self.best.as_ref().map(|b| b.score)) {
             self.best = Some(BestNetworks {
                 env_step: validation.env_step,
                 score: validation.score,
-                online: self.learner.online.clone(),
-                target: self.learner.target.clone(),
+                online: self.learner.policy_network().snapshot(),
+                target: self.learner.target.snapshot(),
             });
         }
         self.validations.push(validation);

@@ -148,6 +148,7 @@ pub fn bench_checkpoint(
         target: run::network_bytes(&learner.target)?,
         optimizer: learner.optimizer_bytes()?,
         memory: memory.to_bytes()?,
+        averaged: None,
         best: None,
     };
     let name = resume::write(&dir, &files)?;

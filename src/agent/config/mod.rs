@@ -164,6 +164,12 @@ pub struct LearningConfig {
     /// Steps summed into one return before bootstrapping (1: the reference).
     #[serde(default = "one")]
     pub n_step: u32,
+    /// The policy network a run validates and delivers is an exponential moving average
+    /// of the online network (parameters and BatchNorm statistics), moved after every
+    /// learning batch: avg <- decay * avg + (1 - decay) * online. Acting and the TD
+    /// targets never use it. 0: off, the online network itself.
+    #[serde(default)]
+    pub ema_decay: f64,
 }
 
 fn one() -> u32 {
@@ -340,6 +346,9 @@ impl TrainConfig {
             && e.epsilon_start <= 1.0)
         {
             return fail("exploration", "epsilons must be in (0, 1]");
+        }
+        if !(0.0..1.0).contains(&l.ema_decay) {
+            return fail("learning.ema_decay", "must be in 0..1");
         }
         if !(1..=32).contains(&l.n_step) {
             return fail("learning.n_step", "must be 1..=32");

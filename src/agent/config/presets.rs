@@ -37,6 +37,7 @@ impl TrainConfig {
                 huber_delta: 1.0,
                 selection: Selection::FunctionHead,
                 n_step: 1,
+                ema_decay: 0.0,
             },
             replay: ReplayConfig {
                 capacity: 60_000,
