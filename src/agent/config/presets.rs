@@ -93,7 +93,9 @@ impl TrainConfig {
     /// a 12x12 screen, a quarter of the filters, one parallel block, batch 32, and a
     /// schedule for runs of 50k-300k steps. The learner's options stay off: at the
     /// default run's 60k steps, all of them together did no better than the reference
-    /// behaviour over 4m and 8m (docs/learning).
+    /// behaviour over 4m and 8m (docs/learning). Validated every 5,000 env steps: the
+    /// greedy policy's score swings from one validation to the next, and a run delivers
+    /// its best instead of wherever the swing left it.
     pub fn cpu() -> Self {
         let mut config = Self::reference();
         config.network = NetworkConfig {
@@ -109,6 +111,10 @@ impl TrainConfig {
         config.learning.learning_starts = 2_000;
         config.checkpoint_every = 10_000;
         config.eval_episodes = 200;
+        config.validation = ValidationConfig {
+            every: 5_000,
+            episodes: 200,
+        };
         config
     }
 
@@ -126,6 +132,8 @@ impl TrainConfig {
         config.replay.capacity = 20_000;
         config.checkpoint_every = 2_000;
         config.eval_episodes = 100;
+        // Tests and smoke runs validate only when they ask to.
+        config.validation = ValidationConfig::default();
         config
     }
 
