@@ -55,22 +55,6 @@ fn tiny_input(scenario: &skirmish::scenario::Scenario) -> InputSpec {
     }
 }
 
-/// A few observed states of 4m at the tiny preset's screen size.
-fn observed_states(input: &InputSpec, count: usize) -> Vec<SparseState> {
-    let mut scenario = common::scenario("4m");
-    scenario.screen_size = input.size as u32;
-    let mut env = Env::new(scenario, 5);
-    let mut player = Scripted::Ra.player(1);
-    let mut step = env.reset();
-    (0..count)
-        .map(|_| {
-            let state = SparseState::from_compact(&step.observation.compact(&input.features));
-            step = env.step(&player.act(&step.observation)).unwrap();
-            state
-        })
-        .collect()
-}
-
 #[test]
 fn target_copy_and_checkpoint_round_trip_keep_q_values() {
     let _turn = serial();
@@ -86,7 +70,7 @@ fn target_copy_and_checkpoint_round_trip_keep_q_values() {
         device.clone(),
         input.clone(),
     );
-    let states: Vec<Arc<SparseState>> = observed_states(&input, 9)
+    let states: Vec<Arc<SparseState>> = common::observed_states("4m", &input, 9)
         .into_iter()
         .map(Arc::new)
         .collect();
@@ -202,7 +186,7 @@ fn wgpu_and_cpu_agree_on_a_tiny_network() {
     let cpu = Device::flex();
     let network = QNetwork::new(&TrainConfig::tiny().network, input.channels, &cpu, 0);
     let on_gpu = burn::module::Module::to_device(network.clone(), &gpu);
-    let states = observed_states(&input, 4);
+    let states = common::observed_states("4m", &input, 4);
     let probe: Vec<&SparseState> = states.iter().collect();
     let a = reference_policy(&network, &input).q_values(&probe);
     let b = reference_policy(&on_gpu, &input).q_values(&probe);
@@ -230,7 +214,7 @@ fn contextual_bandit(config: &TrainConfig) -> Vec<ComponentAction> {
         device,
         input.clone(),
     );
-    let states: Vec<Arc<SparseState>> = observed_states(&input, 20)
+    let states: Vec<Arc<SparseState>> = common::observed_states("4m", &input, 20)
         .into_iter()
         .map(Arc::new)
         .collect();
@@ -550,7 +534,7 @@ fn a_run_with_a_moving_average_delivers_it_and_trains_as_without() {
         trainer.run(&indicatif::ProgressBar::hidden()).unwrap().0
     };
     let (plain, averaged) = (train(0.0), train(0.9));
-    let states = observed_states(&plain.policy().input, 6);
+    let states = common::observed_states("4m", &plain.policy().input, 6);
     let probe: Vec<&SparseState> = states.iter().collect();
     let q = |policy: Policy| policy.q_values(&probe);
     assert_eq!(

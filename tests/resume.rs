@@ -116,17 +116,7 @@ fn last_q_values(dir: &Path) -> Vec<skirmish::agent::greedy::QRow> {
     let model = Model::load_networks(dir, run::Networks::Last, &device).unwrap();
     let scenario = model.adapt(&common::scenario("8m")).unwrap();
     let policy = model.policy(&scenario);
-    let mut env = skirmish::env::Env::new(scenario, 5);
-    let mut player = skirmish::players::Scripted::Ra.player(1);
-    let mut step = env.reset();
-    let states: Vec<_> = (0..8)
-        .map(|_| {
-            let compact = step.observation.compact(&policy.input.features);
-            let state = skirmish::env::SparseState::from_compact(&compact);
-            step = env.step(&player.act(&step.observation)).unwrap();
-            state
-        })
-        .collect();
+    let states = common::observed_states("8m", &policy.input, 8);
     policy.q_values(&states.iter().collect::<Vec<_>>())
 }
 

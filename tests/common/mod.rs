@@ -63,3 +63,25 @@ pub fn fresh_dir(name: &str) -> std::path::PathBuf {
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
+
+/// `count` states of `scenario_name` observed at the input's screen size while the RA
+/// player plays (seeded, so always the same states).
+pub fn observed_states(
+    scenario_name: &str,
+    input: &skirmish::agent::batch::InputSpec,
+    count: usize,
+) -> Vec<skirmish::env::SparseState> {
+    let mut scenario = scenario(scenario_name);
+    scenario.screen_size = input.size as u32;
+    let mut env = skirmish::env::Env::new(scenario, 5);
+    let mut player = skirmish::players::Scripted::Ra.player(1);
+    let mut step = env.reset();
+    (0..count)
+        .map(|_| {
+            let compact = step.observation.compact(&input.features);
+            let state = skirmish::env::SparseState::from_compact(&compact);
+            step = env.step(&player.act(&step.observation)).unwrap();
+            state
+        })
+        .collect()
+}
