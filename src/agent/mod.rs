@@ -11,6 +11,7 @@
 //! - [`policy`]: epsilon-greedy acting; the trained policy as a `Player`.
 //! - [`metrics`]: what `metrics.csv` records per episode, diagnostics included.
 //! - [`config`]: the training configuration, its presets and TOML overrides.
+//! - [`learners`]: independent learners side by side, the best-validated delivered.
 //! - [`train`]: the training loop, with `options` (what a run is given), `lane` (an
 //!   environment's episode in flight), `checkpoint` (saving, restoring, [`resume()`]) and
 //!   `evaluation` ([`evaluate_policy`]); [`run`]: run directories and checkpoint files;
@@ -25,6 +26,7 @@ mod evaluation;
 pub mod greedy;
 mod lane;
 pub mod learner;
+pub mod learners;
 pub mod metrics;
 pub mod network;
 mod options;

@@ -30,7 +30,8 @@ pub struct Cli {
 enum Command {
     /// Play episodes with the player's units idle against the built-in opponent.
     Simulate(simulate::SimulateArgs),
-    /// Train the component-action DQN (default with no command: the cpu preset on 8m).
+    /// Train the component-action DQN (default with no command: the cpu preset on 8m, two
+    /// learners).
     Train(train::TrainArgs),
     /// Score table of scripted players and trained models on scenarios.
     Eval(eval::EvalArgs),
@@ -75,11 +76,16 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         unit_types_file: cli.unit_types,
         unit_types,
     };
-    // No command: `train` with all its defaults.
+    // No command: `train` with all its defaults, its learners one per core.
     let command = cli.command.unwrap_or_else(|| {
-        Cli::parse_from(["skirmish", "train"])
-            .command
-            .expect("the train command")
+        Cli::parse_from([
+            "skirmish",
+            "train",
+            "--learners",
+            train::DEFAULT_RUN_LEARNERS,
+        ])
+        .command
+        .expect("the train command")
     });
     match command {
         Command::Simulate(args) => simulate::run(args, &context),

@@ -1,8 +1,15 @@
+use std::ffi::OsString;
+use std::fs::File;
 use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
 use std::time::Instant;
 
-use clap::Args;
-use skirmish::agent::run::{new_run_dir, read_run_config};
+use anyhow::Context as _;
+use clap::{Args, ValueEnum};
+use skirmish::agent::learners::{
+    deliver_best_learner, learner_dir, learner_seeds, read_learners, start_learners,
+};
+use skirmish::agent::run::{EVAL_FILE, METRICS_FILE, new_run_dir, read_run_config};
 use skirmish::agent::{DeviceChoice, Resumed, TrainConfig, TrainOptions, Trainer, device};
 use skirmish::eval::{EvalRow, markdown};
 
@@ -10,6 +17,10 @@ use super::{Context, at_least_one, progress_bar, threads};
 
 /// What `cargo run --release` trains: about 10 minutes on a 2-core laptop CPU.
 const DEFAULT_STEPS: u64 = 60_000;
+
+/// `cargo run --release` trains this many learners side by side: one per core of the
+/// 2-core machine it is sized for, in the wall time of one.
+pub const DEFAULT_RUN_LEARNERS: &str = "2";
 
 #[derive(Args)]
 pub struct TrainArgs {
@@ -35,38 +46,51 @@ pub struct TrainArgs {
     init_from: Option<PathBuf>,
     /// Continue the interrupted run in this directory where its last checkpoint left it,
     /// with its recorded configuration (a finished run says so and does nothing).
-    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["scenario", "steps", "seed", "preset", "config", "out", "init_from", "envs"])]
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["scenario", "steps", "seed", "preset", "config", "out", "init_from", "envs", "learners"])]
     resume: Option<PathBuf>,
     /// Environments stepped together (default: the preset's).
     #[arg(long, value_parser = at_least_one())]
     envs: Option<usize>,
     #[arg(long, value_enum, default_value = "auto")]
     device: DeviceChoice,
-    /// Worker threads for the environments (default: all cores).
+    /// Worker threads for the environments (default: all cores; with several learners,
+    /// shared out among them).
     #[arg(long, value_parser = at_least_one())]
     threads: Option<usize>,
+    /// Independent learners, trained side by side with seeds seed*N .. seed*N+N-1, each
+    /// in a process and run directory of its own (RUN_DIR/learner-<i>); the one whose
+    /// best validation is highest is delivered into RUN_DIR. Needs validation on.
+    #[arg(long, default_value_t = 1, value_parser = at_least_one())]
+    learners: usize,
 }
 
 pub fn run(args: TrainArgs, context: &Context) -> anyhow::Result<()> {
     match &args.resume {
+        Some(dir) if read_learners(dir)?.is_some() => resume_learners(dir, &args, context),
         Some(dir) => resume(dir, &args, context),
+        None if args.learners > 1 => train_learners(&args, context),
         None => train(&args, context),
     }
 }
 
-fn train(args: &TrainArgs, context: &Context) -> anyhow::Result<()> {
+/// The run the command line asks for.
+fn recipe(args: &TrainArgs) -> anyhow::Result<Recipe> {
     let mut config = TrainConfig::resolve(&args.preset, args.config.as_deref())?;
     if let Some(envs) = args.envs {
         config.envs = envs;
     }
-    let run = Recipe {
+    Ok(Recipe {
         scenarios: args.scenario.clone(),
         steps: args.steps,
         seed: args.seed,
         preset: args.preset.clone(),
         init_from: args.init_from.clone(),
         config,
-    };
+    })
+}
+
+fn train(args: &TrainArgs, context: &Context) -> anyhow::Result<()> {
+    let run = recipe(args)?;
     let out = new_run_dir(args.out.as_deref(), &run.scenarios, &run.preset, run.seed)?;
     let options = options(&run, &out, args, context)?;
     eprintln!(
@@ -111,6 +135,190 @@ fn resume(dir: &Path, args: &TrainArgs, context: &Context) -> anyhow::Result<()>
             print!("{}", markdown(&rows));
         }
     }
+    Ok(())
+}
+
+/// `train --learners N`: N runs of their own seeds, each this program in a process of its
+/// own (one training per process keeps each run the same as when trained alone), then
+/// the best-validated one delivered.
+fn train_learners(args: &TrainArgs, context: &Context) -> anyhow::Result<()> {
+    let run = recipe(args)?;
+    anyhow::ensure!(
+        run.config.validation.every > 0,
+        "--learners {}: learners are chosen by their validations, and this configuration \
+         has validation off (set `[validation] every` above 0 with --config)",
+        args.learners
+    );
+    let seeds = learner_seeds(run.seed, args.learners);
+    let out = new_run_dir(args.out.as_deref(), &run.scenarios, &run.preset, run.seed)?;
+    start_learners(&out, &seeds)?;
+    let threads = learner_threads(args, seeds.len());
+    let commands = seeds
+        .iter()
+        .enumerate()
+        .map(|(i, seed)| {
+            let mut command = learner_command(context, args.device, threads);
+            command.extend(["--scenario".into(), run.scenarios.join(",").into()]);
+            command.extend(["--steps".into(), run.steps.to_string().into()]);
+            command.extend(["--seed".into(), seed.to_string().into()]);
+            command.extend(["--preset".into(), run.preset.clone().into()]);
+            let paths = [("--config", &args.config), ("--init-from", &args.init_from)];
+            for (flag, path) in paths {
+                if let Some(path) = path {
+                    command.extend([flag.into(), path.clone().into_os_string()]);
+                }
+            }
+            if let Some(envs) = args.envs {
+                command.extend(["--envs".into(), envs.to_string().into()]);
+            }
+            command.extend(["--out".into(), learner_dir(&out, i).into_os_string()]);
+            command
+        })
+        .collect();
+    eprintln!(
+        "training {} learners side by side on {} for {} env steps each (preset {}, seeds {:?}) -> {}",
+        seeds.len(),
+        run.scenarios.join(", "),
+        run.steps,
+        run.preset,
+        seeds,
+        out.display()
+    );
+    let start = Instant::now();
+    run_learners(&out, commands, run.steps * seeds.len() as u64)?;
+    report_learners(&out, &run.scenarios, start)
+}
+
+/// `train --resume DIR` of a learners run: each learner resumed (a finished one does
+/// nothing), then the delivery made again.
+fn resume_learners(dir: &Path, args: &TrainArgs, context: &Context) -> anyhow::Result<()> {
+    let record = read_learners(dir)?.expect("a learners run");
+    let threads = learner_threads(args, record.seeds.len());
+    let mut steps = 0;
+    let mut commands = Vec::new();
+    for i in 0..record.seeds.len() {
+        let learner = learner_dir(dir, i);
+        let recorded = read_run_config(&learner).with_context(|| {
+            format!(
+                "learner {i} of {} never started; train the run again",
+                dir.display()
+            )
+        })?;
+        steps += recorded.steps;
+        let mut command = learner_command(context, args.device, threads);
+        command.extend(["--resume".into(), learner.into_os_string()]);
+        commands.push(command);
+    }
+    let start = Instant::now();
+    run_learners(dir, commands, steps)?;
+    report_learners(dir, &read_run_config(dir)?.scenarios, start)
+}
+
+/// Each learner's share of `--threads`.
+fn learner_threads(args: &TrainArgs, learners: usize) -> usize {
+    (threads(args.threads) / learners).max(1)
+}
+
+/// The arguments of a learner's `train`, up to its run's own.
+fn learner_command(context: &Context, device: DeviceChoice, threads: usize) -> Vec<OsString> {
+    let mut command: Vec<OsString> = Vec::new();
+    if let Some(file) = &context.unit_types_file {
+        command.extend(["--unit-types".into(), file.clone().into_os_string()]);
+    }
+    let device = device.to_possible_value().expect("a named device");
+    command.extend(["train".into(), "--device".into(), device.get_name().into()]);
+    command.extend(["--threads".into(), threads.to_string().into()]);
+    command
+}
+
+/// Runs this program once per command, all at once, each logging to
+/// `DIR/learner-<i>.log`, with one progress bar over the learners' env steps.
+fn run_learners(dir: &Path, commands: Vec<Vec<OsString>>, steps: u64) -> anyhow::Result<()> {
+    let program = std::env::current_exe().context("the path of this program")?;
+    let mut children = Vec::new();
+    for (i, args) in commands.iter().enumerate() {
+        let log_path = dir.join(format!("learner-{i}.log"));
+        let log = File::create(&log_path)
+            .with_context(|| format!("cannot write {}", log_path.display()))?;
+        let child = Command::new(&program)
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(log.try_clone()?)
+            .stderr(log)
+            .spawn()
+            .with_context(|| format!("cannot start {}", program.display()))?;
+        children.push((child, log_path));
+    }
+    let progress = progress_bar(steps, "env steps");
+    progress.set_message(format!("logs: {}/learner-*.log", dir.display()));
+    let mut failed = Vec::new();
+    let mut running: Vec<_> = children.into_iter().enumerate().collect();
+    while !running.is_empty() {
+        std::thread::sleep(std::time::Duration::from_millis(500));
+        let mut still = Vec::new();
+        for (i, (mut child, log)) in running {
+            match child.try_wait()? {
+                Some(status) if !status.success() => {
+                    failed.push(format!("learner {i} ({})", log.display()))
+                }
+                Some(_) => {}
+                None => still.push((i, (child, log))),
+            }
+        }
+        running = still;
+        let done = (0..commands.len())
+            .map(|i| learner_env_steps(&learner_dir(dir, i)))
+            .sum();
+        progress.set_position(done);
+    }
+    progress.finish_and_clear();
+    anyhow::ensure!(
+        failed.is_empty(),
+        "failed (see the logs): {}",
+        failed.join(", ")
+    );
+    Ok(())
+}
+
+/// How far a learner has trained, from its metrics' last row (env step first).
+fn learner_env_steps(dir: &Path) -> u64 {
+    let text = std::fs::read_to_string(dir.join(METRICS_FILE)).unwrap_or_default();
+    text.lines()
+        .rev()
+        .find_map(|line| line.split(',').next()?.parse().ok())
+        .unwrap_or(0)
+}
+
+/// The learners' validations, the delivered one, and its evaluation.
+fn report_learners(dir: &Path, scenarios: &[String], start: Instant) -> anyhow::Result<()> {
+    let record = deliver_best_learner(dir)?;
+    let chosen = record.chosen.expect("delivered");
+    eprintln!(
+        "{} learners in {:.0} s; best validations: {}; delivered learner {chosen} (seed {})",
+        record.seeds.len(),
+        start.elapsed().as_secs_f64(),
+        record
+            .best_validation
+            .iter()
+            .zip(&record.seeds)
+            .map(|(score, seed)| format!("{score:.3} (seed {seed})"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        record.seeds[chosen]
+    );
+    let eval = dir.join(EVAL_FILE);
+    let text = std::fs::read_to_string(&eval)
+        .with_context(|| format!("cannot read {}", eval.display()))?;
+    let rows: Vec<EvalRow> =
+        serde_json::from_str(&text).with_context(|| format!("{}", eval.display()))?;
+    print!("{}", markdown(&rows));
+    println!(
+        "run directory: {} (the delivered learner's files; every learner's in learner-<i>/)\n\
+         evaluate again with: skirmish eval --model {} --scenario {}",
+        dir.display(),
+        dir.display(),
+        scenarios.join(",")
+    );
     Ok(())
 }
 
@@ -159,7 +367,7 @@ fn report(trainer: &Trainer, rows: &[EvalRow], out: &Path, scenarios: &[String],
     );
     print!("{}", markdown(rows));
     println!(
-        "run directory: {} (config.toml, metrics.csv, model.bpk, eval.json)
+        "run directory: {} (config.toml, metrics.csv, model.bpk, eval.json)\n\
          evaluate again with: skirmish eval --model {} --scenario {}",
         out.display(),
         out.display(),

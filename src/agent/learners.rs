@@ -1,0 +1,173 @@
+//! Independent learners trained side by side, the best-validated one delivered.
+//!
+//! At a small budget what a DQN run ends with depends on its seed more than on any
+//! option tried (docs/learning: on 8m at 60k env steps one seed's greedy policy scores
+//! 0.38 and the next 0.65). Several seeds trained at once, each in a run directory and a
+//! process of its own (one per core costs the wall time of one run), and the one whose
+//! best validation is highest delivered: model selection across restarts, as a run's
+//! validation already selects across its own steps. The choice looks at validation
+//! episodes only, so the delivered model is scored on episodes it was not chosen on.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use serde::{Deserialize, Serialize};
+
+use super::evaluation::Validation;
+use super::run::{CONFIG_FILE, LOCK_FILE, PARTIAL_SUFFIX, VALIDATION_FILE, write_atomic};
+
+/// What a learners run records in its directory: written when it starts (the seeds) and
+/// again when it has delivered (the choice).
+pub const LEARNERS_FILE: &str = "learners.toml";
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LearnersRecord {
+    /// Learner i's seed; its run directory is [`learner_dir`]`(dir, i)`.
+    pub seeds: Vec<u64>,
+    /// Each learner's best validation score, once delivered.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub best_validation: Vec<f64>,
+    /// The delivered learner, whose run files the directory holds copies of.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chosen: Option<usize>,
+}
+
+/// Learner i of a run of `seed` trains with seed `seed * learners + i`: one learner is
+/// the plain run, and the runs of seeds 0, 1, 2, ... never share a learner.
+pub fn learner_seeds(seed: u64, learners: usize) -> Vec<u64> {
+    let n = learners as u64;
+    (0..n).map(|i| seed * n + i).collect()
+}
+
+pub fn learner_dir(dir: &Path, learner: usize) -> PathBuf {
+    dir.join(format!("learner-{learner}"))
+}
+
+/// A learners run's record, if `dir` holds one.
+pub fn read_learners(dir: &Path) -> anyhow::Result<Option<LearnersRecord>> {
+    let path = dir.join(LEARNERS_FILE);
+    if !path.exists() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    let record = toml::from_str(&text).with_context(|| format!("{}", path.display()))?;
+    Ok(Some(record))
+}
+
+fn write_learners(dir: &Path, record: &LearnersRecord) -> anyhow::Result<()> {
+    write_atomic(
+        &dir.join(LEARNERS_FILE),
+        toml::to_string(record)?.as_bytes(),
+    )
+}
+
+/// Starts a learners run in `dir`, refused if it holds a run already.
+pub fn start_learners(dir: &Path, seeds: &[u64]) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        !dir.join(CONFIG_FILE).exists() && !dir.join(LEARNERS_FILE).exists(),
+        "{} already holds a run; choose another --out, or continue it with \
+         `skirmish train --resume {}`",
+        dir.display(),
+        dir.display()
+    );
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let record = LearnersRecord {
+        seeds: seeds.to_vec(),
+        best_validation: Vec::new(),
+        chosen: None,
+    };
+    write_learners(dir, &record)
+}
+
+/// The first learner with the highest score (the earliest on ties, as within a run).
+pub fn best_learner(scores: &[f64]) -> Option<usize> {
+    scores
+        .iter()
+        .enumerate()
+        .fold(None, |best: Option<(usize, f64)>, (i, &s)| match best {
+            Some((_, b)) if s <= b => best,
+            _ => Some((i, s)),
+        })
+        .map(|(i, _)| i)
+}
+
+/// A finished learner's best validation score.
+fn best_validation(dir: &Path) -> anyhow::Result<f64> {
+    let path = dir.join(VALIDATION_FILE);
+    let text = std::fs::read_to_string(&path).with_context(|| {
+        format!(
+            "cannot read {}: learners are chosen by validation, so their configuration \
+             needs validation on (validation.every > 0)",
+            path.display()
+        )
+    })?;
+    let validations: Vec<Validation> =
+        serde_json::from_str(&text).with_context(|| format!("{}", path.display()))?;
+    validations
+        .iter()
+        .map(|v| v.score)
+        .reduce(f64::max)
+        .with_context(|| format!("{} lists no validation", path.display()))
+}
+
+/// Chooses the learner of the run in `dir` whose best validation is highest and copies
+/// its run files (model, target, configuration, checkpoint info, metrics, validations,
+/// evaluation) into `dir`, which is then a run directory that `eval`, `watch` and
+/// `experiment` read as any other. `config.toml` is copied last and the record after
+/// it, so an interrupted delivery leaves no half a run, and delivering again (as
+/// `train --resume` does) gives the same files.
+pub fn deliver_best_learner(dir: &Path) -> anyhow::Result<LearnersRecord> {
+    let mut record =
+        read_learners(dir)?.with_context(|| format!("{} holds no learners run", dir.display()))?;
+    let scores = (0..record.seeds.len())
+        .map(|i| best_validation(&learner_dir(dir, i)))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let chosen = best_learner(&scores).context("a learners run has at least one learner")?;
+    let from = learner_dir(dir, chosen);
+    let mut files = Vec::new();
+    for entry in
+        std::fs::read_dir(&from).with_context(|| format!("cannot read {}", from.display()))?
+    {
+        let entry = entry?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let skipped = name == LOCK_FILE || name == CONFIG_FILE || name.ends_with(PARTIAL_SUFFIX);
+        if entry.file_type()?.is_file() && !skipped {
+            files.push(name);
+        }
+    }
+    files.sort();
+    files.push(CONFIG_FILE.to_string());
+    for name in &files {
+        let bytes = std::fs::read(from.join(name))
+            .with_context(|| format!("cannot read {}", from.join(name).display()))?;
+        write_atomic(&dir.join(name), &bytes)?;
+    }
+    record.best_validation = scores;
+    record.chosen = Some(chosen);
+    write_learners(dir, &record)?;
+    Ok(record)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seeds_of_different_runs_never_overlap() {
+        assert_eq!(learner_seeds(0, 1), vec![0]);
+        assert_eq!(learner_seeds(5, 1), vec![5]);
+        assert_eq!(learner_seeds(0, 2), vec![0, 1]);
+        assert_eq!(learner_seeds(1, 2), vec![2, 3]);
+        assert_eq!(learner_seeds(2, 3), vec![6, 7, 8]);
+    }
+
+    #[test]
+    fn the_best_learner_is_the_first_of_the_highest() {
+        assert_eq!(best_learner(&[]), None);
+        assert_eq!(best_learner(&[0.4]), Some(0));
+        assert_eq!(best_learner(&[0.4, 0.6, 0.5]), Some(1));
+        assert_eq!(best_learner(&[0.6, 0.6]), Some(0));
+        assert_eq!(best_learner(&[0.2, 0.7, 0.7]), Some(1));
+    }
+}
