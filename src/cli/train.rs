@@ -200,7 +200,8 @@ fn resume_learners(dir: &Path, args: &TrainArgs, context: &Context) -> anyhow::R
         let learner = learner_dir(dir, i);
         let recorded = read_run_config(&learner).with_context(|| {
             format!(
-                "learner {i} of {} never started; train the run again",
+                "learner {i} of {} never started, so there is nothing to resume; remove \
+                 the directory and train the run again",
                 dir.display()
             )
         })?;
