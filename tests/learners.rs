@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use skirmish::agent::learners::{self, learner_dir};
-use skirmish::agent::run::{self, CONFIG_FILE, MODEL_FILE, VALIDATION_FILE};
+use skirmish::agent::run::{self, CONFIG_FILE, LEARNERS_FILE, MODEL_FILE, VALIDATION_FILE};
 use skirmish::agent::{Model, Validation};
 
 mod common;
@@ -93,10 +93,19 @@ fn learners_train_as_they_would_alone_and_the_best_validated_is_delivered() {
     assert!(ok, "{stderr}");
     assert_eq!(validations(&alone), validations(&learner_dir(&dir, 0)));
 
-    // Resuming a finished learners run trains nothing and delivers the same.
-    let (ok, _, stderr) = common::run_binary(&["train", "--device", "cpu", "--resume", &out]);
+    // Resuming a finished learners run trains nothing and delivers the same, also when
+    // the delivery was cut off before the run directory got its configuration.
+    let resume = || common::run_binary(&["train", "--device", "cpu", "--resume", &out]);
+    let (ok, _, stderr) = resume();
     assert!(ok, "{stderr}");
     assert_eq!(learners::read_learners(&dir).unwrap().unwrap(), record);
+    std::fs::remove_file(dir.join(CONFIG_FILE)).unwrap();
+    let seeds_only = format!("seeds = {:?}\n", record.seeds);
+    std::fs::write(dir.join(LEARNERS_FILE), seeds_only).unwrap();
+    let (ok, _, stderr) = resume();
+    assert!(ok, "{stderr}");
+    assert_eq!(learners::read_learners(&dir).unwrap().unwrap(), record);
+    assert!(dir.join(CONFIG_FILE).is_file());
     let _ = std::fs::remove_dir_all(&root);
 }
 

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use burn::module::Module;
 
-use super::evaluation::{Validation, evaluate_run, is_better};
+use super::evaluation::{Validation, evaluate_run, first_best};
 use super::lane::Lane;
 use super::options::TrainOptions;
 use super::replay::ReplayMemory;
@@ -217,12 +217,7 @@ impl Trainer {
 
 /// The validation whose networks are the best, as [`Trainer`] keeps them.
 fn best_validation(validations: &[Validation]) -> Option<&Validation> {
-    validations
-        .iter()
-        .fold(None, |best, v| match is_better(v, best.map(|b| b.score)) {
-            true => Some(v),
-            false => best,
-        })
+    first_best(validations.iter().map(|v| v.score)).map(|i| &validations[i])
 }
 
 /// The run directory of `options`, refused (naming the fields that differ) unless it

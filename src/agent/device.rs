@@ -15,6 +15,17 @@ pub enum DeviceChoice {
     Cpu,
 }
 
+impl DeviceChoice {
+    /// As the command line spells it (`--device NAME`).
+    pub fn name(self) -> &'static str {
+        match self {
+            DeviceChoice::Auto => "auto",
+            DeviceChoice::Wgpu => "wgpu",
+            DeviceChoice::Cpu => "cpu",
+        }
+    }
+}
+
 /// The device and a line saying what it is.
 pub fn select(choice: DeviceChoice) -> anyhow::Result<(Device, String)> {
     match choice {

@@ -41,7 +41,25 @@ pub fn validate_policy(
 /// Whether `validation` takes the best model's place from `best`: only by scoring more,
 /// so the earliest of equal scores stays.
 pub(super) fn is_better(validation: &Validation, best: Option<f64>) -> bool {
-    best.is_none_or(|best| validation.score > best)
+    beats(validation.score, best)
+}
+
+fn beats(score: f64, best: Option<f64>) -> bool {
+    best.is_none_or(|best| score > best)
+}
+
+/// The position of the first highest of `scores`, by [`is_better`]'s rule.
+pub(super) fn first_best(scores: impl IntoIterator<Item = f64>) -> Option<usize> {
+    scores
+        .into_iter()
+        .enumerate()
+        .fold(None, |best: Option<(usize, f64)>, (i, score)| {
+            match beats(score, best.map(|(_, b)| b)) {
+                true => Some((i, score)),
+                false => best,
+            }
+        })
+        .map(|(i, _)| i)
 }
 
 /// The greedy policy's score table rows on every training scenario of `options`.

@@ -13,13 +13,14 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 
-use super::evaluation::Validation;
-use super::run::{CONFIG_FILE, LOCK_FILE, PARTIAL_SUFFIX, VALIDATION_FILE, write_atomic};
+use super::evaluation::{Validation, first_best};
+use super::run::{
+    CONFIG_FILE, LEARNERS_FILE, LOCK_FILE, PARTIAL_SUFFIX, VALIDATION_FILE, write_atomic,
+};
+use crate::files::read_json;
 
-/// What a learners run records in its directory: written when it starts (the seeds) and
-/// again when it has delivered (the choice).
-pub const LEARNERS_FILE: &str = "learners.toml";
-
+/// What a learners run records in its directory ([`LEARNERS_FILE`]): written when it
+/// starts (the seeds) and again when it has delivered (the choice).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LearnersRecord {
     /// Learner i's seed; its run directory is [`learner_dir`]`(dir, i)`.
@@ -32,15 +33,25 @@ pub struct LearnersRecord {
     pub chosen: Option<usize>,
 }
 
-/// Learner i of a run of `seed` trains with seed `seed * learners + i`: one learner is
-/// the plain run, and the runs of seeds 0, 1, 2, ... never share a learner.
-pub fn learner_seeds(seed: u64, learners: usize) -> Vec<u64> {
+/// Learner i of a run of `seed` trains with seed `seed * learners + i`: each learner is
+/// exactly the single run of its own seed, and with one number of learners the runs of
+/// seeds 0, 1, 2, ... never share a learner.
+pub fn learner_seeds(seed: u64, learners: usize) -> anyhow::Result<Vec<u64>> {
     let n = learners as u64;
-    (0..n).map(|i| seed * n + i).collect()
+    let first = seed
+        .checked_mul(n)
+        .filter(|first| first.checked_add(n).is_some())
+        .with_context(|| format!("seed {seed} with {learners} learners: seeds beyond u64"))?;
+    Ok((first..first + n).collect())
 }
 
 pub fn learner_dir(dir: &Path, learner: usize) -> PathBuf {
     dir.join(format!("learner-{learner}"))
+}
+
+/// What learner i's process writes to stdout and stderr.
+pub fn learner_log(dir: &Path, learner: usize) -> PathBuf {
+    dir.join(format!("learner-{learner}.log"))
 }
 
 /// A learners run's record, if `dir` holds one.
@@ -62,15 +73,8 @@ fn write_learners(dir: &Path, record: &LearnersRecord) -> anyhow::Result<()> {
     )
 }
 
-/// Starts a learners run in `dir`, refused if it holds a run already.
+/// Starts a learners run in `dir`, a directory [`super::run::new_run_dir`] gave.
 pub fn start_learners(dir: &Path, seeds: &[u64]) -> anyhow::Result<()> {
-    anyhow::ensure!(
-        !dir.join(CONFIG_FILE).exists() && !dir.join(LEARNERS_FILE).exists(),
-        "{} already holds a run; choose another --out, or continue it with \
-         `skirmish train --resume {}`",
-        dir.display(),
-        dir.display()
-    );
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let record = LearnersRecord {
         seeds: seeds.to_vec(),
@@ -80,35 +84,25 @@ pub fn start_learners(dir: &Path, seeds: &[u64]) -> anyhow::Result<()> {
     write_learners(dir, &record)
 }
 
-/// The first learner with the highest score (the earliest on ties, as within a run).
+/// The learner to deliver: the one whose best validation is highest, the first on ties
+/// (the rule a run's validation uses across its own steps).
 pub fn best_learner(scores: &[f64]) -> Option<usize> {
-    scores
-        .iter()
-        .enumerate()
-        .fold(None, |best: Option<(usize, f64)>, (i, &s)| match best {
-            Some((_, b)) if s <= b => best,
-            _ => Some((i, s)),
-        })
-        .map(|(i, _)| i)
+    first_best(scores.iter().copied())
 }
 
 /// A finished learner's best validation score.
 fn best_validation(dir: &Path) -> anyhow::Result<f64> {
     let path = dir.join(VALIDATION_FILE);
-    let text = std::fs::read_to_string(&path).with_context(|| {
-        format!(
-            "cannot read {}: learners are chosen by validation, so their configuration \
-             needs validation on (validation.every > 0)",
-            path.display()
-        )
-    })?;
-    let validations: Vec<Validation> =
-        serde_json::from_str(&text).with_context(|| format!("{}", path.display()))?;
-    validations
-        .iter()
-        .map(|v| v.score)
-        .reduce(f64::max)
-        .with_context(|| format!("{} lists no validation", path.display()))
+    anyhow::ensure!(
+        path.exists(),
+        "{} is missing: learners are chosen by validation, so their configuration needs \
+         validation on (validation.every > 0)",
+        path.display()
+    );
+    let validations: Vec<Validation> = read_json(&path)?;
+    let best = first_best(validations.iter().map(|v| v.score))
+        .with_context(|| format!("{} lists no validation", path.display()))?;
+    Ok(validations[best].score)
 }
 
 /// Chooses the learner of the run in `dir` whose best validation is highest and copies
@@ -155,11 +149,12 @@ mod tests {
 
     #[test]
     fn seeds_of_different_runs_never_overlap() {
-        assert_eq!(learner_seeds(0, 1), vec![0]);
-        assert_eq!(learner_seeds(5, 1), vec![5]);
-        assert_eq!(learner_seeds(0, 2), vec![0, 1]);
-        assert_eq!(learner_seeds(1, 2), vec![2, 3]);
-        assert_eq!(learner_seeds(2, 3), vec![6, 7, 8]);
+        assert_eq!(learner_seeds(0, 1).unwrap(), vec![0]);
+        assert_eq!(learner_seeds(5, 1).unwrap(), vec![5]);
+        assert_eq!(learner_seeds(0, 2).unwrap(), vec![0, 1]);
+        assert_eq!(learner_seeds(1, 2).unwrap(), vec![2, 3]);
+        assert_eq!(learner_seeds(2, 3).unwrap(), vec![6, 7, 8]);
+        assert!(learner_seeds(u64::MAX / 2, 2).is_err());
     }
 
     #[test]

@@ -35,6 +35,8 @@ pub const VALIDATION_FILE: &str = "validation.json";
 pub const LAST_MODEL_FILE: &str = "last-model.bpk";
 pub const LAST_TARGET_FILE: &str = "last-target.bpk";
 pub const LOCK_FILE: &str = "train.lock";
+/// A run of several learners ([`super::learners`]): their seeds, then the choice.
+pub const LEARNERS_FILE: &str = "learners.toml";
 
 /// Locks `dir` for the training process that holds the returned file (the OS lets go when
 /// the process ends, killed or not): two processes in one run directory would interleave
@@ -262,7 +264,7 @@ pub fn new_run_dir(
 ) -> anyhow::Result<PathBuf> {
     if let Some(out) = out {
         anyhow::ensure!(
-            !out.join(CONFIG_FILE).exists(),
+            !out.join(CONFIG_FILE).exists() && !out.join(LEARNERS_FILE).exists(),
             "{} already holds a run; choose another --out, or continue it with \
              `skirmish train --resume {}`",
             out.display(),

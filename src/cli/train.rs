@@ -1,17 +1,19 @@
 use std::ffi::OsString;
 use std::fs::File;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::Instant;
 
 use anyhow::Context as _;
-use clap::{Args, ValueEnum};
+use clap::Args;
 use skirmish::agent::learners::{
-    deliver_best_learner, learner_dir, learner_seeds, read_learners, start_learners,
+    LearnersRecord, deliver_best_learner, learner_dir, learner_log, learner_seeds, read_learners,
+    start_learners,
 };
-use skirmish::agent::run::{EVAL_FILE, METRICS_FILE, new_run_dir, read_run_config};
+use skirmish::agent::run::{EVAL_FILE, METRICS_FILE, lock_run_dir, new_run_dir, read_run_config};
 use skirmish::agent::{DeviceChoice, Resumed, TrainConfig, TrainOptions, Trainer, device};
 use skirmish::eval::{EvalRow, markdown};
+use skirmish::files::read_json;
 
 use super::{Context, at_least_one, progress_bar, threads};
 
@@ -66,8 +68,10 @@ pub struct TrainArgs {
 
 pub fn run(args: TrainArgs, context: &Context) -> anyhow::Result<()> {
     match &args.resume {
-        Some(dir) if read_learners(dir)?.is_some() => resume_learners(dir, &args, context),
-        Some(dir) => resume(dir, &args, context),
+        Some(dir) => match read_learners(dir)? {
+            Some(record) => resume_learners(dir, &record, &args, context),
+            None => resume(dir, &args, context),
+        },
         None if args.learners > 1 => train_learners(&args, context),
         None => train(&args, context),
     }
@@ -149,9 +153,15 @@ fn train_learners(args: &TrainArgs, context: &Context) -> anyhow::Result<()> {
          has validation off (set `[validation] every` above 0 with --config)",
         args.learners
     );
-    let seeds = learner_seeds(run.seed, args.learners);
+    // What the learners would fail on, before anything is written.
+    context.scenarios(&run.scenarios)?;
+    if let Some(from) = &run.init_from {
+        read_run_config(from)?;
+    }
+    let seeds = learner_seeds(run.seed, args.learners)?;
     let out = new_run_dir(args.out.as_deref(), &run.scenarios, &run.preset, run.seed)?;
     start_learners(&out, &seeds)?;
+    let _lock = lock_run_dir(&out)?;
     let threads = learner_threads(args, seeds.len());
     let commands = seeds
         .iter()
@@ -191,10 +201,16 @@ fn train_learners(args: &TrainArgs, context: &Context) -> anyhow::Result<()> {
 
 /// `train --resume DIR` of a learners run: each learner resumed (a finished one does
 /// nothing), then the delivery made again.
-fn resume_learners(dir: &Path, args: &TrainArgs, context: &Context) -> anyhow::Result<()> {
-    let record = read_learners(dir)?.expect("a learners run");
+fn resume_learners(
+    dir: &Path,
+    record: &LearnersRecord,
+    args: &TrainArgs,
+    context: &Context,
+) -> anyhow::Result<()> {
+    let _lock = lock_run_dir(dir)?;
     let threads = learner_threads(args, record.seeds.len());
     let mut steps = 0;
+    let mut scenarios = Vec::new();
     let mut commands = Vec::new();
     for i in 0..record.seeds.len() {
         let learner = learner_dir(dir, i);
@@ -206,16 +222,18 @@ fn resume_learners(dir: &Path, args: &TrainArgs, context: &Context) -> anyhow::R
             )
         })?;
         steps += recorded.steps;
+        scenarios = recorded.scenarios;
         let mut command = learner_command(context, args.device, threads);
         command.extend(["--resume".into(), learner.into_os_string()]);
         commands.push(command);
     }
     let start = Instant::now();
     run_learners(dir, commands, steps)?;
-    report_learners(dir, &read_run_config(dir)?.scenarios, start)
+    report_learners(dir, &scenarios, start)
 }
 
-/// Each learner's share of `--threads`.
+/// Each learner's share of `--threads` (the environments' worker threads; burn's CPU
+/// backend spreads each learner's tensor work over rayon's pool, as in any one run).
 fn learner_threads(args: &TrainArgs, learners: usize) -> usize {
     (threads(args.threads) / learners).max(1)
 }
@@ -226,20 +244,36 @@ fn learner_command(context: &Context, device: DeviceChoice, threads: usize) -> V
     if let Some(file) = &context.unit_types_file {
         command.extend(["--unit-types".into(), file.clone().into_os_string()]);
     }
-    let device = device.to_possible_value().expect("a named device");
-    command.extend(["train".into(), "--device".into(), device.get_name().into()]);
+    command.extend(["train".into(), "--device".into(), device.name().into()]);
     command.extend(["--threads".into(), threads.to_string().into()]);
     command
 }
 
-/// Runs this program once per command, all at once, each logging to
-/// `DIR/learner-<i>.log`, with one progress bar over the learners' env steps.
+/// The learners' processes while they run; dropped early (an error here) they are
+/// killed, so none goes on training unwatched. Ctrl-C reaches them itself.
+struct Learners(Vec<(usize, Child)>);
+
+impl Drop for Learners {
+    fn drop(&mut self) {
+        for (_, child) in &mut self.0 {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
+
+/// Runs this program once per command, all at once, learner i logging to
+/// [`learner_log`] (appended, so a resumed run keeps what came before), with one
+/// progress bar over the learners' env steps.
 fn run_learners(dir: &Path, commands: Vec<Vec<OsString>>, steps: u64) -> anyhow::Result<()> {
     let program = std::env::current_exe().context("the path of this program")?;
-    let mut children = Vec::new();
+    let mut running = Learners(Vec::new());
     for (i, args) in commands.iter().enumerate() {
-        let log_path = dir.join(format!("learner-{i}.log"));
-        let log = File::create(&log_path)
+        let log_path = learner_log(dir, i);
+        let log = File::options()
+            .create(true)
+            .append(true)
+            .open(&log_path)
             .with_context(|| format!("cannot write {}", log_path.display()))?;
         let child = Command::new(&program)
             .args(args)
@@ -248,25 +282,26 @@ fn run_learners(dir: &Path, commands: Vec<Vec<OsString>>, steps: u64) -> anyhow:
             .stderr(log)
             .spawn()
             .with_context(|| format!("cannot start {}", program.display()))?;
-        children.push((child, log_path));
+        running.0.push((i, child));
     }
     let progress = progress_bar(steps, "env steps");
-    progress.set_message(format!("logs: {}/learner-*.log", dir.display()));
+    progress.set_message(format!("logs: {}", learner_log(dir, 0).display()));
     let mut failed = Vec::new();
-    let mut running: Vec<_> = children.into_iter().enumerate().collect();
-    while !running.is_empty() {
-        std::thread::sleep(std::time::Duration::from_millis(500));
+    while !running.0.is_empty() {
+        std::thread::sleep(std::time::Duration::from_secs(1));
         let mut still = Vec::new();
-        for (i, (mut child, log)) in running {
-            match child.try_wait()? {
-                Some(status) if !status.success() => {
-                    failed.push(format!("learner {i} ({})", log.display()))
-                }
-                Some(_) => {}
-                None => still.push((i, (child, log))),
+        for (i, mut child) in std::mem::take(&mut running.0) {
+            match child.try_wait() {
+                Ok(None) => still.push((i, child)),
+                Ok(Some(status)) if status.success() => {}
+                Ok(Some(status)) => failed.push(format!(
+                    "learner {i} ({status}; its log: {})",
+                    learner_log(dir, i).display()
+                )),
+                Err(e) => failed.push(format!("learner {i} (cannot be waited for: {e})")),
             }
         }
-        running = still;
+        running.0 = still;
         let done = (0..commands.len())
             .map(|i| learner_env_steps(&learner_dir(dir, i)))
             .sum();
@@ -275,17 +310,32 @@ fn run_learners(dir: &Path, commands: Vec<Vec<OsString>>, steps: u64) -> anyhow:
     progress.finish_and_clear();
     anyhow::ensure!(
         failed.is_empty(),
-        "failed (see the logs): {}",
-        failed.join(", ")
+        "failed: {}; the others ran to their end, and `skirmish train --resume {}` goes on \
+         from the failed ones' last checkpoints",
+        failed.join(", "),
+        dir.display()
     );
     Ok(())
 }
 
-/// How far a learner has trained, from its metrics' last row (env step first).
+/// How far a learner has trained: the env step (the first field) of its metrics' last
+/// whole row, read from the file's end.
 fn learner_env_steps(dir: &Path) -> u64 {
-    let text = std::fs::read_to_string(dir.join(METRICS_FILE)).unwrap_or_default();
+    use std::io::{Read, Seek, SeekFrom};
+    let Ok(mut file) = File::open(dir.join(METRICS_FILE)) else {
+        return 0;
+    };
+    let tail = file.seek(SeekFrom::End(0)).unwrap_or(0).min(4096);
+    let mut text = String::new();
+    let read = file
+        .seek(SeekFrom::End(-(tail as i64)))
+        .and_then(|_| file.read_to_string(&mut text));
+    if read.is_err() {
+        return 0;
+    }
     text.lines()
         .rev()
+        .skip(usize::from(!text.ends_with('\n'))) // a row still being written
         .find_map(|line| line.split(',').next()?.parse().ok())
         .unwrap_or(0)
 }
@@ -307,11 +357,7 @@ fn report_learners(dir: &Path, scenarios: &[String], start: Instant) -> anyhow::
             .join(", "),
         record.seeds[chosen]
     );
-    let eval = dir.join(EVAL_FILE);
-    let text = std::fs::read_to_string(&eval)
-        .with_context(|| format!("cannot read {}", eval.display()))?;
-    let rows: Vec<EvalRow> =
-        serde_json::from_str(&text).with_context(|| format!("{}", eval.display()))?;
+    let rows: Vec<EvalRow> = read_json(&dir.join(EVAL_FILE))?;
     print!("{}", markdown(&rows));
     println!(
         "run directory: {} (the delivered learner's files; every learner's in learner-<i>/)\n\

@@ -65,11 +65,7 @@ pub fn evaluation_file(dir: &Path, scenario: &str, episodes: u32, seed: u64) -> 
     ))
 }
 
-pub fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> anyhow::Result<T> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("{}: malformed", path.display()))
-}
+pub use crate::files::read_json;
 
 fn write_json<T: Serialize>(path: &Path, value: &T) -> anyhow::Result<()> {
     if let Some(dir) = path.parent() {

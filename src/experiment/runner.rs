@@ -42,12 +42,7 @@ impl JobCommand {
         if let Some(episodes) = o.episodes {
             args.extend(["--episodes".into(), episodes.to_string()]);
         }
-        let device = match self.device {
-            DeviceChoice::Auto => "auto",
-            DeviceChoice::Wgpu => "wgpu",
-            DeviceChoice::Cpu => "cpu",
-        };
-        args.extend(["--device".into(), device.into()]);
+        args.extend(["--device".into(), self.device.name().into()]);
         if let Some(id) = id {
             args.extend(["--job".into(), id.into()]);
         }
