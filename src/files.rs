@@ -30,6 +30,21 @@ pub fn read_json<T: for<'de> serde::Deserialize<'de>>(path: &Path) -> anyhow::Re
     serde_json::from_str(&text).with_context(|| format!("{}: malformed", path.display()))
 }
 
+/// A TOML file read whole, `None` if there is none; `what` names it in the error.
+pub fn read_toml_if_present<T: for<'de> serde::Deserialize<'de>>(
+    path: &Path,
+    what: &str,
+) -> anyhow::Result<Option<T>> {
+    if !path.exists() {
+        return Ok(None);
+    }
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let value =
+        toml::from_str(&text).with_context(|| format!("{}: malformed {what}", path.display()))?;
+    Ok(Some(value))
+}
+
 /// Writes `bytes` to a new file at `path` and flushes it to disk.
 pub(crate) fn write_synced(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     let cannot = || format!("cannot write {}", path.display());

@@ -17,7 +17,7 @@ use super::evaluation::{Validation, first_best};
 use super::run::{
     CONFIG_FILE, LEARNERS_FILE, LOCK_FILE, PARTIAL_SUFFIX, VALIDATION_FILE, write_atomic,
 };
-use crate::files::read_json;
+use crate::files::{read_json, read_toml_if_present};
 
 /// What a learners run records in its directory ([`LEARNERS_FILE`]): written when it
 /// starts (the seeds) and again when it has delivered (the choice).
@@ -56,14 +56,7 @@ pub fn learner_log(dir: &Path, learner: usize) -> PathBuf {
 
 /// A learners run's record, if `dir` holds one.
 pub fn read_learners(dir: &Path) -> anyhow::Result<Option<LearnersRecord>> {
-    let path = dir.join(LEARNERS_FILE);
-    if !path.exists() {
-        return Ok(None);
-    }
-    let text = std::fs::read_to_string(&path)
-        .with_context(|| format!("cannot read {}", path.display()))?;
-    let record = toml::from_str(&text).with_context(|| format!("{}", path.display()))?;
-    Ok(Some(record))
+    read_toml_if_present(&dir.join(LEARNERS_FILE), "learners record")
 }
 
 fn write_learners(dir: &Path, record: &LearnersRecord) -> anyhow::Result<()> {

@@ -19,7 +19,7 @@ use crate::scenario::{FeatureConfig, Scenario};
 // Atomic files are the library's, not only the agent's (recordings, reports); their
 // old home still names them.
 pub use crate::files::{PARTIAL_SUFFIX, write_atomic};
-pub(crate) use crate::files::{sync_folder, write_synced};
+pub(crate) use crate::files::{read_toml_if_present, sync_folder, write_synced};
 
 pub const CONFIG_FILE: &str = "config.toml";
 pub const MODEL_FILE: &str = "model.bpk";
@@ -94,15 +94,7 @@ pub struct CheckpointInfo {
 
 /// The run directory's checkpoint record; `None` before the first checkpoint.
 pub fn read_checkpoint(dir: &Path) -> anyhow::Result<Option<CheckpointInfo>> {
-    let path = dir.join(CHECKPOINT_FILE);
-    if !path.exists() {
-        return Ok(None);
-    }
-    let text = std::fs::read_to_string(&path)
-        .with_context(|| format!("cannot read {}", path.display()))?;
-    Ok(Some(toml::from_str(&text).with_context(|| {
-        format!("{}: malformed checkpoint record", path.display())
-    })?))
+    read_toml_if_present(&dir.join(CHECKPOINT_FILE), "checkpoint record")
 }
 
 /// Creates the run directory `dir` for a new run of `run`, locked: its `config.toml`, and
