@@ -1,5 +1,6 @@
-//! Files written atomically (a temporary file flushed to disk, then renamed over): run
-//! directories, recordings and reports use them.
+//! Files written atomically (a temporary file flushed to disk, then renamed over), and
+//! JSON and TOML records read back naming the file in their errors: run directories,
+//! recordings and reports use them.
 
 use std::io::Write;
 use std::path::Path;
