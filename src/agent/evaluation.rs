@@ -38,13 +38,9 @@ pub fn validate_policy(
     })
 }
 
-/// Whether `validation` takes the best model's place from `best`: only by scoring more,
-/// so the earliest of equal scores stays.
-pub(super) fn is_better(validation: &Validation, best: Option<f64>) -> bool {
-    beats(validation.score, best)
-}
-
-fn beats(score: f64, best: Option<f64>) -> bool {
+/// Whether a validation `score` takes the best model's place from `best`: only by
+/// scoring more, so the earliest of equal scores stays.
+pub(super) fn is_better(score: f64, best: Option<f64>) -> bool {
     best.is_none_or(|best| score > best)
 }
 
@@ -53,12 +49,13 @@ pub(super) fn first_best(scores: impl IntoIterator<Item = f64>) -> Option<usize>
     scores
         .into_iter()
         .enumerate()
-        .fold(None, |best: Option<(usize, f64)>, (i, score)| {
-            match beats(score, best.map(|(_, b)| b)) {
+        .fold(
+            None,
+            |best: Option<(usize, f64)>, (i, score)| match is_better(score, best.map(|(_, b)| b)) {
                 true => Some((i, score)),
                 false => best,
-            }
-        })
+            },
+        )
         .map(|(i, _)| i)
 }
 

@@ -397,7 +397,7 @@ impl Trainer {
     /// earlier validation. All validations are written to the run directory.
     fn validate(&mut self) -> anyhow::Result<()> {
         let validation = validate_policy(&self.validated_policy(), &self.options, self.env_steps)?;
-        if is_better(&validation, self.best.as_ref().map(|b| b.score)) {
+        if is_better(validation.score, self.best.as_ref().map(|b| b.score)) {
             self.best = Some(BestNetworks {
                 env_step: validation.env_step,
                 score: validation.score,
