@@ -247,7 +247,9 @@ fn contextual_bandit(config: &TrainConfig) -> Vec<ComponentAction> {
                     action: ComponentAction {
                         function,
                         screen,
-                        screen2: 0,
+                        // Every pixel of the second corner's head is seen, as exploration
+                        // would: left untrained, its arbitrary maximum could pass for value.
+                        screen2: rng.random_range(0..pixels),
                     },
                     reward,
                     next_available: 0b11111,

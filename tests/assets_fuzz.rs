@@ -205,7 +205,7 @@ fn files_in(folder: &str) -> Vec<(String, String)> {
 #[test]
 fn mutated_scenarios_load_and_play_or_are_refused_with_file_and_line() {
     let bases = files_in("scenarios");
-    assert_eq!(bases.len(), 17, "every shipped scenario");
+    assert_eq!(bases.len(), 33, "every shipped scenario");
     let unit_types = UnitTypes::shipped();
     fuzz_format("scenarios", &bases, &|file, text| {
         Scenario::parse(file, text, &unit_types).map(Some)

@@ -6,7 +6,7 @@ use std::collections::BTreeSet;
 mod common;
 
 use bevy::math::Vec2;
-use common::{empty_field, scenario, unit};
+use common::{scenario, unit};
 use skirmish::env::*;
 use skirmish::eval::evaluate;
 use skirmish::players::{Player, Scripted, weakest_nearest};
@@ -15,8 +15,12 @@ use skirmish::sim::*;
 
 /// An empty 8m field (22 x 16, camera 24 wide, 84 px), no built-in opponent; `place`
 /// puts units, then the environment observes them.
+/// An empty 8m field with the camera on the map's centre (the golden pixels below assume
+/// it), `place`d units, an env over it.
 fn sandbox(place: impl FnOnce(&mut Simulation)) -> Env {
-    let mut sim = empty_field("8m", 3);
+    let mut s = scenario("8m");
+    s.camera_offset = [0.0, 0.0];
+    let mut sim = common::empty_field_of(s, 3);
     place(&mut sim);
     let mut env = Env::from_simulation(sim);
     env.reset();
@@ -600,7 +604,7 @@ fn every_reward_formula_values_one_kill_at_one() {
         (Ltd2, 0.5),
     ] {
         let mut s = scenario("8s");
-        s.time_limit_s = 600.0;
+        s.time_limit = 20_000;
         s.reward.formula = formula;
         s.reward.win_bonus = win_bonus;
         let mut sim = Simulation::with_options(
@@ -751,9 +755,9 @@ fn reset_seeded_plays_as_a_fresh_env_of_that_seed() {
 
 #[test]
 fn truncation_is_the_time_limit_with_both_sides_standing() {
-    // Two Marines out of each other's reach, 10 s: the time limit ends the episode.
+    // Two Marines out of each other's reach, 10 game seconds: the time limit ends the episode.
     let mut s = scenario("8m");
-    s.time_limit_s = 10.0;
+    s.time_limit = 160;
     let options = SimulationOptions {
         built_in_opponent: false,
     };

@@ -251,23 +251,27 @@ fn a_chase_ends_at_the_leash_and_the_unit_walks_back() {
             leash,
             ..Mechanics::default()
         };
-        let mut sim = empty_field_of(scenario("8m").with_mechanics(mechanics), 5);
+        // A long field: SC2's leash (21 plus the chaser's diameter, from where it acquired
+        // its target, measured on an SC2 client) is longer than the maps are wide.
+        let mut long = scenario("8m").with_mechanics(mechanics);
+        long.map_width = 60.0;
+        let mut sim = empty_field_of(long, 5);
         let marine = unit("Marine");
-        let home = Vec2::new(1.5, 1.5);
+        let home = Vec2::new(1.5, 8.0);
         let guard = sim.spawn_unit(&marine, Side::Player, home);
         let mut bait = marine.clone();
         bait.speed = 6.0;
         bait.hp = 1e5;
         bait.weapon.damage = 0.0;
-        let bait = sim.spawn_unit(&bait, Side::Enemy, Vec2::new(6.0, 1.5));
+        let bait = sim.spawn_unit(&bait, Side::Enemy, Vec2::new(6.0, 8.0));
         step(&mut sim);
         assert_eq!(
             get(&mut sim, guard).target,
             Some(bait),
             "acquired in scan range"
         );
-        // The bait runs to the far corner, 23 from where the guard acquired it.
-        sim.order(bait, Order::Move(Vec2::new(20.5, 14.5))).unwrap();
+        // The bait runs to the far end, 57 from where the guard acquired it.
+        sim.order(bait, Order::Move(Vec2::new(58.5, 8.0))).unwrap();
         let mut gave_up = false;
         let mut farthest = 0.0f32;
         for _ in 0..400 {
@@ -279,13 +283,17 @@ fn a_chase_ends_at_the_leash_and_the_unit_walks_back() {
         let g = get(&mut sim, guard);
         if leash {
             assert!(gave_up, "the guard gave up the chase");
-            assert!(farthest < 21.0, "it chased {farthest}");
+            let leash = 21.0 + 2.0 * marine.radius;
+            assert!(
+                (leash..leash + 0.3).contains(&farthest),
+                "it chased {farthest}"
+            );
             assert_eq!((g.order, g.target), (Order::Idle, None));
             assert!(g.position.distance(home) < 0.5, "back home: {}", g.position);
         } else {
             assert!(!gave_up);
             assert_eq!(g.target, Some(bait), "without a leash it chases on");
-            assert!(g.position.distance(home) > 15.0);
+            assert!(g.position.distance(home) > 30.0);
         }
     }
 }
@@ -338,4 +346,144 @@ fn attack_move_prefers_a_unit_that_can_fight_back_over_a_nearer_harmless_one() {
     step(&mut sim);
     assert_eq!(get(&mut sim, mover).target, Some(armed));
     assert_ne!(get(&mut sim, mover).target, Some(near));
+}
+
+/// A Stalker (range 6, beyond the Marines' scan) that attacks `victim` from `at`.
+fn sniper(sim: &mut Simulation, at: Vec2, victim: Entity) -> Entity {
+    let mut stalker = unit("Stalker");
+    stalker.hp = 1e4;
+    stalker.speed = 1e-4;
+    let s = sim.spawn_unit(&stalker, Side::Enemy, at);
+    sim.order(s, Order::AttackUnit(victim)).unwrap();
+    s
+}
+
+/// A Marine that stays put and lives long.
+fn post(sim: &mut Simulation, at: Vec2) -> Entity {
+    let mut marine = unit("Marine");
+    marine.speed = 1e-4;
+    marine.hp = 1e4;
+    sim.spawn_unit(&marine, Side::Player, at)
+}
+
+#[test]
+fn scans_come_every_eight_loops_on_each_units_phase() {
+    for (slots, acquired_at) in [(true, 5), (false, 0)] {
+        let mechanics = Mechanics {
+            scan_slots: slots,
+            ..Mechanics::default()
+        };
+        let mut sim = empty_field_of(scenario("8m").with_mechanics(mechanics), 1);
+        let guard = sim.spawn_unit(&unit("Marine"), Side::Player, Vec2::new(8.0, 8.0));
+        sim.world_mut().entity_mut(guard).insert(ScanPhase(3));
+        // An enemy in scan range that never fires (Move ignores enemies).
+        let enemy = post(&mut sim, Vec2::new(12.0, 8.0));
+        sim.world_mut().entity_mut(enemy).insert(Side::Enemy);
+        sim.order(enemy, Order::Move(Vec2::new(20.0, 8.0))).unwrap();
+        let mut first = None;
+        for t in 0..10 {
+            step(&mut sim);
+            if first.is_none() && get(&mut sim, guard).target == Some(enemy) {
+                first = Some(t);
+            }
+        }
+        assert_eq!(first, Some(acquired_at), "scan slots {slots}");
+    }
+}
+
+#[test]
+fn a_second_attacker_calls_again_and_an_approaching_helper_takes_it() {
+    let mut sim = empty_field("8m", 2);
+    let victim = post(&mut sim, Vec2::new(10.0, 8.0));
+    let helper = sim.spawn_unit(&unit("Marine"), Side::Player, Vec2::new(7.0, 8.0));
+    let first = sniper(&mut sim, Vec2::new(16.5, 8.0), victim);
+    let mut t = 0;
+    while get(&mut sim, helper).target != Some(first) {
+        step(&mut sim);
+        t += 1;
+        assert!(t < 10, "the helper answered the first call");
+    }
+    // Another attacker hits the same victim within the 32-loop call period: the victim
+    // calls against it too, and the helper, still walking to the first, takes it.
+    let second = sniper(&mut sim, Vec2::new(10.0, 14.5), victim);
+    for _ in 0..6 {
+        step(&mut sim);
+    }
+    assert!(get(&mut sim, victim).health.current < 1e4);
+    assert_eq!(get(&mut sim, helper).target, Some(second));
+}
+
+#[test]
+fn of_two_calls_in_one_loop_a_helper_answers_the_nearer_attacker() {
+    for (west, east, nearer_is_west) in [(2.6, 18.0, true), (2.0, 17.4, false)] {
+        let mut sim = empty_field("8m", 4);
+        let helper = sim.spawn_unit(&unit("Marine"), Side::Player, Vec2::new(10.0, 8.0));
+        let victims = [Vec2::new(8.0, 8.0), Vec2::new(12.0, 8.0)].map(|p| post(&mut sim, p));
+        let a = sniper(&mut sim, Vec2::new(west, 8.0), victims[0]);
+        let b = sniper(&mut sim, Vec2::new(east, 8.0), victims[1]);
+        // Both shots land in loop 3; the helper answers in loop 4.
+        for _ in 0..5 {
+            step(&mut sim);
+        }
+        let nearer = if nearer_is_west { a } else { b };
+        assert_eq!(get(&mut sim, helper).target, Some(nearer));
+    }
+}
+
+#[test]
+fn an_attack_moving_unit_with_nothing_to_fight_answers_a_call() {
+    let mut sim = empty_field("8m", 6);
+    let victim = post(&mut sim, Vec2::new(10.0, 8.0));
+    let walker = sim.spawn_unit(&unit("Marine"), Side::Player, Vec2::new(7.0, 9.0));
+    sim.order(walker, Order::AttackMove(Vec2::new(1.0, 15.0)))
+        .unwrap();
+    let attacker = sniper(&mut sim, Vec2::new(16.5, 8.0), victim);
+    for _ in 0..5 {
+        step(&mut sim);
+    }
+    let w = get(&mut sim, walker);
+    assert_eq!(
+        (w.order, w.target),
+        (Order::AttackMove(Vec2::new(1.0, 15.0)), Some(attacker))
+    );
+}
+
+#[test]
+fn after_its_shot_a_marine_stands_for_the_backswing_unless_ordered() {
+    // 0.75 game seconds: 12 loops.
+    assert_eq!(unit("Marine").weapon.backswing_loops(), 12);
+    for ordered in [false, true] {
+        let mut sim = empty_field("8m", 1);
+        let shooter = sim.spawn_unit(&unit("Marine"), Side::Player, Vec2::new(8.0, 8.0));
+        let mut runner = unit("Marine");
+        runner.hp = 1e4;
+        // Just inside range (edge distance 4.85): once it walks off, it is out at once.
+        let target = sim.spawn_unit(&runner, Side::Enemy, Vec2::new(13.6, 8.0));
+        sim.order(shooter, Order::AttackUnit(target)).unwrap();
+        // The shot starts in loop 0 and lands in loop 1; then the target runs off.
+        step(&mut sim);
+        step(&mut sim);
+        assert!(get(&mut sim, target).health.current < 1e4);
+        sim.order(target, Order::Move(Vec2::new(21.0, 8.0)))
+            .unwrap();
+        if ordered {
+            sim.order(shooter, Order::AttackUnit(target)).unwrap();
+        }
+        let start = get(&mut sim, shooter).position;
+        let mut first_move = None;
+        for t in 2..20 {
+            step(&mut sim);
+            if first_move.is_none() && get(&mut sim, shooter).position != start {
+                first_move = Some(t);
+            }
+        }
+        // Free in loop 13 (the shot's loop 1 + 12); a new order frees it at once, and it
+        // follows its target as soon as that leaves range.
+        let first_move = first_move.expect("it chased");
+        if ordered {
+            assert!(first_move < 6, "it chased in loop {first_move}");
+        } else {
+            assert_eq!(first_move, 13);
+        }
+    }
 }

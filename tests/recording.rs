@@ -178,7 +178,7 @@ fn a_file_from_another_scenario_version_is_refused() {
     // The scenario file is edited after recording.
     std::fs::write(
         &scenario,
-        text.replace("time_limit_s = 45", "time_limit_s = 46"),
+        text.replace("time_limit_game_s = 45", "time_limit_game_s = 46"),
     )
     .unwrap();
     assert_ne!(
@@ -193,7 +193,7 @@ fn a_file_from_another_scenario_version_is_refused() {
     assert!(
         err.contains("rec.json")
             && err.contains("different version")
-            && err.contains("time_limit_s = 46"),
+            && err.contains("time_limit_game_s = 46"),
         "{err}"
     );
 

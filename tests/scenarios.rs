@@ -9,7 +9,7 @@ use skirmish::scenario::{
 
 const GOOD: &str = r#"
 name = "test"
-time_limit_s = 60
+time_limit_game_s = 45
 
 [map]
 width = 22
@@ -64,7 +64,7 @@ fn every_shipped_scenario_loads_from_disk_and_embedded() {
         let path = entry.unwrap().path();
         let scenario = Scenario::load(&path, &types).unwrap_or_else(|e| panic!("{e}"));
         assert!(
-            (45.0..=90.0).contains(&scenario.time_limit_s),
+            [720, 1440].contains(&scenario.time_limit),
             "{}",
             scenario.name
         );
@@ -88,7 +88,7 @@ fn every_shipped_scenario_loads_from_disk_and_embedded() {
         .collect();
     shipped.sort();
     assert_eq!(names, shipped);
-    assert_eq!(names.len(), 17);
+    assert_eq!(names.len(), 33);
     let multi = resolve_scenario("4-32m", &types).unwrap();
     assert_eq!(multi.player.count, Count::Range { min: 4, max: 32 });
     let stalkers = resolve_scenario("8s", &types).unwrap();
@@ -130,9 +130,9 @@ fn impossible_values() {
         "must be greater than 0",
     );
     expect_error(
-        "time_limit_s = 60",
-        "time_limit_s = 0",
-        "time_limit_s",
+        "time_limit_game_s = 45",
+        "time_limit_game_s = 0",
+        "time_limit_game_s",
         "must be",
     );
     expect_error("count = 8", "count = 0", "player.count", "at least 1");
@@ -158,9 +158,9 @@ fn counts_that_cannot_fit_on_the_map() {
 #[test]
 fn unknown_and_missing_fields() {
     expect_error("width = 22", "widht = 22", "widht", "unknown field");
-    let missing = GOOD.replace("time_limit_s = 60\n", "");
+    let missing = GOOD.replace("time_limit_game_s = 45\n", "");
     let err = parse(&missing).unwrap_err();
-    assert_eq!(err.field, "time_limit_s", "{err}");
+    assert_eq!(err.field, "time_limit_game_s", "{err}");
     assert!(
         err.message.contains("missing field") && err.line >= 1,
         "{err}"

@@ -5,7 +5,7 @@ mod common;
 
 use bevy::math::Vec2;
 use common::{empty_field, scenario, unit};
-use skirmish::scenario::UnitType;
+use skirmish::scenario::{Mechanic, Mechanics, UnitType};
 use skirmish::sim::*;
 
 /// An empty 22 x 16 field, no built-in opponent, a long time limit.
@@ -46,6 +46,9 @@ fn damage_arithmetic_stalker_vs_marine() {
         bonus: u.weapon.bonus,
         cooldown_loops: u.weapon.cooldown_loops(),
         range: u.weapon.range,
+        damage_point_loops: u.weapon.damage_point_loops(),
+        backswing_loops: u.weapon.backswing_loops(),
+        instant_hit: u.weapon.instant_hit,
     };
     // Stalker on Marine: 13, no bonus (Marines are light), armour 0.
     assert_eq!(
@@ -81,7 +84,9 @@ fn damage_arithmetic_stalker_vs_marine() {
     let s = sim.spawn_unit(&stalker, Side::Player, Vec2::new(8.0, 8.0));
     let m = sim.spawn_unit(&marine, Side::Enemy, Vec2::new(12.0, 8.0));
     sim.order(s, Order::AttackUnit(m)).unwrap();
-    run(&mut sim, 1);
+    // Both attacks start in loop 0; the Stalker's damage point (0.167 game seconds) is 3
+    // loops, the Marine's (0.05) 1: one hit each lands by loop 3.
+    run(&mut sim, 4);
     let (ms, ss) = (get(&mut sim, m).unwrap(), get(&mut sim, s).unwrap());
     assert_eq!(ms.health.current, 45.0 - 13.0);
     assert_eq!((ss.shields.current, ss.health.current), (80.0 - 6.0, 80.0));
@@ -150,13 +155,14 @@ fn attack_on_friend_then_shield_and_zerg_regeneration() {
     bystander(&mut sim, Side::Enemy);
     sim.order(marine, Order::AttackUnit(stalker)).unwrap();
     sim.order(other_marine, Order::AttackUnit(hydra)).unwrap();
-    run(&mut sim, 1);
+    // The attacks start in loop 0 and land at the Marines' damage point, loop 1.
+    run(&mut sim, 2);
     assert_eq!(
         get(&mut sim, stalker).unwrap().shields.current,
         74.0,
         "AttackUnit on a friend damages it"
     );
-    // 12 damage, then already one loop of zerg regeneration.
+    // 6 damage, then already one loop of zerg regeneration.
     let hydra_health = get(&mut sim, hydra).unwrap().health.current;
     assert!(
         (hydra_health - (84.0 + 0.38 / 22.4)).abs() < 1e-4,
@@ -164,7 +170,7 @@ fn attack_on_friend_then_shield_and_zerg_regeneration() {
     );
     sim.order(marine, Order::Idle).unwrap();
     sim.order(other_marine, Order::Idle).unwrap();
-    // The Stalker was hit in loop 0: no regeneration until 160 loops have passed.
+    // The Stalker was hit in loop 1: no regeneration until 160 loops have passed.
     run(&mut sim, 159);
     assert_eq!(get(&mut sim, stalker).unwrap().shields.current, 74.0);
     run(&mut sim, 40);
@@ -185,23 +191,51 @@ fn attack_on_friend_then_shield_and_zerg_regeneration() {
     assert_eq!(get(&mut sim, stalker).unwrap().target, None);
 }
 
-#[test]
-fn simultaneous_deaths_give_a_draw() {
-    let mut sim = sandbox();
+/// Two Marines at 5 hp, each one shot from death, firing at each other: their attacks
+/// start together and reach their damage point in the same loop.
+fn duel(seed: u64, mechanics: Mechanics) -> (EpisodeStatus, usize) {
+    let mut s = scenario("8m");
+    s.mechanics = mechanics;
+    let mut sim = common::empty_field_of(s, seed);
     let a = sim.spawn_unit(&unit("Marine"), Side::Player, Vec2::new(8.0, 8.0));
     let b = sim.spawn_unit(&unit("Marine"), Side::Enemy, Vec2::new(12.0, 8.0));
     for e in [a, b] {
         sim.world_mut().get_mut::<Health>(e).unwrap().current = 5.0;
     }
-    assert_eq!(sim.advance(10), EpisodeStatus::Finished(Outcome::Draw));
-    assert!(sim.units().is_empty());
+    let status = sim.advance(10);
+    (status, sim.units().len())
+}
+
+#[test]
+fn a_loop_resolves_its_attacks_one_at_a_time_in_a_random_order() {
+    // In SC2's random order, the first to strike kills the other, who then does not fire.
+    let mut outcomes = std::collections::HashSet::new();
+    for seed in 0..40 {
+        let (status, survivors) = duel(seed, Mechanics::default());
+        assert_eq!(survivors, 1, "seed {seed}: exactly one dies");
+        let EpisodeStatus::Finished(outcome) = status else {
+            panic!("seed {seed}: {status:?}")
+        };
+        outcomes.insert(outcome);
+    }
+    assert_eq!(
+        outcomes,
+        std::collections::HashSet::from([Outcome::Win, Outcome::Loss]),
+        "either may strike first"
+    );
+    // Decided together, both die: a draw.
+    let together = Mechanics::default().without(Mechanic::LoopOrder);
+    assert_eq!(
+        duel(0, together),
+        (EpisodeStatus::Finished(Outcome::Draw), 0)
+    );
 }
 
 #[test]
 fn time_limit_goes_to_more_health_plus_shields() {
     for (damage, expected) in [(10.0, Outcome::Win), (0.0, Outcome::Draw)] {
         let mut s = scenario("8m");
-        s.time_limit_s = 2.0;
+        s.time_limit = 32; // 2 game seconds
         let mut sim = Simulation::with_options(
             s.clone(),
             1,
@@ -278,7 +312,8 @@ fn idle_units_acquire_respond_and_call_for_help() {
     let far = sim.spawn_unit(&unit("Marine"), Side::Player, Vec2::new(6.0, 15.5));
     let stalker = sim.spawn_unit(&unit("Stalker"), Side::Enemy, Vec2::new(6.0 + 6.9, 8.0));
     sim.order(stalker, Order::AttackUnit(victim)).unwrap();
-    run(&mut sim, 2);
+    // The Stalker's shot lands in loop 3 (its damage point); the Marines answer in loop 4.
+    run(&mut sim, 5);
     assert!(get(&mut sim, victim).unwrap().health.current < 45.0);
     assert_eq!(get(&mut sim, victim).unwrap().target, Some(stalker));
     assert_eq!(get(&mut sim, ally).unwrap().target, Some(stalker));
@@ -405,11 +440,11 @@ fn spawn_is_symmetric_and_episodes_reset_cleanly() {
     let mut sim = Simulation::new(scenario("16s"), 5);
     let s = sim.scenario().clone();
     let mut sides_seen = std::collections::BTreeSet::new();
-    for _ in 0..6 {
+    for _ in 0..10 {
         let units = sim.units();
         let (player, enemy): (Vec<_>, Vec<_>) = units.iter().partition(|u| u.side == Side::Player);
         assert_eq!((player.len(), enemy.len()), (16, 16));
-        // The enemy cluster is the player's reflected through the map centre.
+        // The enemy army is the player's reflected through the map centre.
         for p in &player {
             let reflected = Vec2::new(s.map_width, s.map_height) - p.position;
             assert!(enemy.iter().any(|e| reflected.distance(e.position) < 1e-4));

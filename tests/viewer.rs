@@ -83,7 +83,7 @@ fn screenshot_shows_units_background_and_damage() {
     // A fixed state: one Marine a side, in range of each other, on 8m without the built-in
     // opponent; both idle, so they only shoot.
     let mut scenario = common::scenario("8m");
-    scenario.time_limit_s = 600.0;
+    scenario.time_limit = 20_000;
     let mut sim = Simulation::with_options(
         scenario.clone(),
         1,

@@ -84,7 +84,7 @@ fn load_scenario(
             name.into_deserializer();
         s.reward.formula = RewardFormula::deserialize(de).map_err(|_| {
             value_error(format!(
-                "unknown reward {name:?} (known: ltd2, ltd, ltd2_health, win_loss)"
+                "unknown reward {name:?} (known: ltd2_on_damage, ltd2, ltd, ltd2_health, win_loss)"
             ))
         })?;
     }
@@ -97,9 +97,15 @@ fn scenario_info<'py>(py: Python<'py>, s: &Scenario) -> PyResult<Bound<'py, PyDi
     info.set_item("name", &s.name)?;
     info.set_item("screen_size", s.screen_size)?;
     info.set_item("step_mul", s.step_mul)?;
-    info.set_item("time_limit_s", s.time_limit_s)?;
     info.set_item("time_limit_loops", s.time_limit_loops())?;
+    // Real seconds at SC2's "faster" speed (22.4 game loops a second).
+    info.set_item(
+        "time_limit_s",
+        s.time_limit_loops() as f32 / skirmish::sim::GAME_LOOPS_PER_SECOND,
+    )?;
     info.set_item("camera_width", s.camera_width)?;
+    let centre = s.camera_centre();
+    info.set_item("camera_centre", (centre.x, centre.y))?;
     let reward = serde_json::to_value(s.reward.formula).map_err(value_error)?;
     info.set_item("reward", reward.as_str().unwrap_or_default())?;
     Ok(info)
@@ -130,7 +136,8 @@ impl PyScenario {
         })
     }
 
-    /// The scenario's name, screen size, step_mul, time limit, camera width, reward.
+    /// The scenario's name, screen size, step_mul, time limit, camera width and centre,
+    /// reward.
     fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         scenario_info(py, &self.scenario)
     }

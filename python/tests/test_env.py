@@ -60,10 +60,10 @@ def test_an_episode_to_its_end():
 
 
 def test_time_limit_is_truncation(tmp_path):
-    # 8m with a 3 s time limit: both armies stand when it runs out.
+    # 8m with a 2 game-second time limit: both armies stand when it runs out.
     text = (Path(__file__).resolve().parents[2] / "scenarios" / "8m.toml").read_text()
     path = tmp_path / "8m-short.toml"
-    path.write_text(text.replace("time_limit_s = 60", "time_limit_s = 3"))
+    path.write_text(text.replace("time_limit_game_s = 45", "time_limit_game_s = 2"))
     env = skirmish.SkirmishEnv(str(path), seed=0, reward="win_loss")
     env.reset()
     steps, terminated, truncated = 0, False, False
@@ -71,7 +71,7 @@ def test_time_limit_is_truncation(tmp_path):
         obs, reward, terminated, truncated, info = env.step({"function": 0})
         steps += 1
     assert truncated and not terminated
-    assert steps == -(-round(3 * 22.4) // 8)
+    assert steps == -(-(2 * 16) // 8)  # 16 game loops a game second
     assert obs["own_units"][0] == 8 and obs["enemy_units"][0] == 8
     # Decided on health + shields; win_loss pays it on the last step.
     assert reward == {"win": 1.0, "draw": 0.0, "loss": -1.0}[info["outcome"]]

@@ -12,7 +12,7 @@ use super::screen::{
     Camera, Layer, PixelMap, clear_feature_layers, draw_feature_layers, feature_layers,
 };
 use crate::scenario::{FeatureConfig, Scenario};
-use crate::sim::{EpisodeStatus, Order, Outcome, Side, Simulation, UnitState};
+use crate::sim::{DamageEvent, EpisodeStatus, Order, Outcome, Side, Simulation, UnitState};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum StepType {
@@ -210,6 +210,8 @@ pub struct Env {
     spare: Option<Arc<Observation>>,
     /// Army value (normalised) at the last observation.
     value: f32,
+    /// The damage events of the step being played (the on-damage reward reads them).
+    damage: Vec<DamageEvent>,
     /// The last step returned was `Last`: the next one starts an episode.
     episode_over: bool,
     /// No step has been taken in the current episode yet.
@@ -237,6 +239,7 @@ impl Env {
             observation,
             spare: None,
             value,
+            damage: Vec::new(),
             episode_over: false,
             fresh: true,
         }
@@ -291,6 +294,7 @@ impl Env {
         self.episode_over = false;
         self.observe();
         self.value = self.scale.army_value(&self.observation.units);
+        self.sim.take_damage_events(&mut self.damage);
         TimeStep {
             step_type: StepType::First,
             reward: 0.0,
@@ -322,7 +326,8 @@ impl Env {
         let status = self.sim.advance_observed(self.step_mul, after_loop);
         self.observe();
         let value = self.scale.army_value(&self.observation.units);
-        let mut reward = value - self.value;
+        self.sim.take_damage_events(&mut self.damage);
+        let mut reward = value - self.value + self.scale.damage_value(&self.damage);
         self.value = value;
         let outcome = match status {
             EpisodeStatus::Finished(outcome) => Some(outcome),

@@ -1,7 +1,8 @@
-//! Reward: the change of a lanchester-style army value over a step (LTD2 by default).
+//! Reward: the change of a lanchester-style army value over a step (LTD2 by default), or,
+//! as the reference maps compute it, the value of the step's damage events.
 
 use crate::scenario::{RewardFormula, Scenario, UnitType};
-use crate::sim::{Outcome, Side, UnitState};
+use crate::sim::{DamageEvent, Outcome, Side, UnitState};
 
 /// LTD-family army values and their normalisation for one scenario.
 #[derive(Debug, Clone, Copy)]
@@ -27,9 +28,13 @@ impl RewardScale {
         }
     }
 
-    /// Own value minus enemy value, normalised (0 for the win/loss formula).
+    /// Own value minus enemy value, normalised (0 for the win/loss and on-damage formulas,
+    /// whose reward is not a change of the armies' value).
     pub fn army_value(&self, units: &[UnitState]) -> f32 {
-        if self.formula == RewardFormula::WinLoss {
+        if matches!(
+            self.formula,
+            RewardFormula::WinLoss | RewardFormula::Ltd2OnDamage
+        ) {
             return 0.0;
         }
         let total: f32 = units
@@ -42,6 +47,25 @@ impl RewardScale {
                     u.shields.current,
                 );
                 if u.side == Side::Player { v } else { -v }
+            })
+            .sum();
+        total / self.unit_value
+    }
+
+    /// The on-damage formula's reward for these damage events, normalised (0 for the
+    /// others): as the maps' `gt_UnitDamaged` trigger, `(sqrt(life before) - sqrt(life
+    /// after)) * the damaged unit's damage per loop`, gained for enemy victims and lost for
+    /// own ones. Regeneration is no event, so it is worth nothing.
+    pub fn damage_value(&self, events: &[DamageEvent]) -> f32 {
+        if self.formula != RewardFormula::Ltd2OnDamage {
+            return 0.0;
+        }
+        let total: f32 = events
+            .iter()
+            .map(|e| {
+                let v = (e.life_before.sqrt() - e.life_after.sqrt())
+                    * e.victim_type.weapon.damage_per_loop();
+                if e.victim_side == Side::Enemy { v } else { -v }
             })
             .sum();
         total / self.unit_value
@@ -72,13 +96,15 @@ impl RewardScale {
 fn unit_value(formula: RewardFormula, unit: &UnitType, health: f32, shields: f32) -> f32 {
     let dpf = unit.weapon.damage_per_loop();
     let hp = match formula {
-        RewardFormula::Ltd2Health => health,
+        RewardFormula::Ltd2Health | RewardFormula::Ltd2OnDamage => health,
         _ => health + shields,
     }
     .max(0.0);
     match formula {
         RewardFormula::Ltd => hp * dpf,
-        RewardFormula::Ltd2 | RewardFormula::Ltd2Health => hp.sqrt() * dpf,
+        RewardFormula::Ltd2 | RewardFormula::Ltd2Health | RewardFormula::Ltd2OnDamage => {
+            hp.sqrt() * dpf
+        }
         RewardFormula::WinLoss => 0.0,
     }
 }

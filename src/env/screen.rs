@@ -37,7 +37,8 @@ impl Layer {
 pub const PLAYER_SELF: u16 = 1;
 pub const PLAYER_ENEMY: u16 = 4;
 
-/// A square view `width` world units wide centred on the map, `size` pixels a side.
+/// A square view `width` world units wide around the scenario's camera centre (the map's
+/// centre plus its `camera_offset`), `size` pixels a side.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Camera {
     pub centre: Vec2,
@@ -48,7 +49,7 @@ pub struct Camera {
 impl Camera {
     pub fn of(scenario: &Scenario) -> Self {
         Self {
-            centre: Vec2::new(scenario.map_width / 2.0, scenario.map_height / 2.0),
+            centre: scenario.camera_centre(),
             width: scenario.camera_width,
             size: scenario.screen_size as usize,
         }

@@ -1,6 +1,7 @@
 //! The scenario the simulator plays: map, armies, episode rules, and the settings the
 //! environment layer reads (camera, screen, step_mul, reward, features).
 
+use bevy::math::Vec2;
 use serde::{Deserialize, Serialize};
 
 use super::unit_types::UnitType;
@@ -16,17 +17,24 @@ pub struct Scenario {
     pub camera_width: f32,
     pub screen_size: u32,
     pub step_mul: u32,
-    pub time_limit_s: f32,
+    /// The time limit in game loops as the file sets it; [`Scenario::time_limit_loops`] is
+    /// what an episode plays (it honours [`Mechanics::game_time`]).
+    pub time_limit: u32,
+    /// Where the camera's centre sits relative to the map's centre, in world units (the
+    /// reference maps pan it 3 south: `[0, -3]`).
+    pub camera_offset: [f32; 2],
     pub player: Army,
     pub enemy: Army,
     pub spawn: SpawnConfig,
+    pub opening: Opening,
     pub reward: RewardConfig,
     pub features: FeatureConfig,
     pub mechanics: Mechanics,
 }
 
-/// SC2 order mechanics that can be switched off one at a time (all on by default), to see
-/// what each contributes (`eval --without ...`, or a `[mechanics]` table in the file).
+/// SC2 mechanics and the reference maps' rules that can be switched off one at a time (all
+/// on by default), to see what each contributes (`eval --without ...`, or a `[mechanics]`
+/// table in the file).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Mechanics {
@@ -41,6 +49,32 @@ pub struct Mechanics {
     pub call_for_help: bool,
     /// An idle unit gives up a chase beyond its leash and walks back; off: it chases on.
     pub leash: bool,
+    /// Units search for targets in scan range once every 8 game loops, each on its own
+    /// phase, as measured on an SC2 client; off: every loop.
+    pub scan_slots: bool,
+    /// Armies scatter over the scenario's spawn boxes (`[spawn] boxes`); off: one compact
+    /// cluster per army in its half of the map, the layout of the older scenarios.
+    pub spawn_boxes: bool,
+    /// The opening attack-move goes where `[opening]` says (the maps: the centre of the
+    /// player's spawn box); off: to the reflection of the enemy army's own centre.
+    pub opening_order: bool,
+    /// The time limit counts SC2 game time, 16 game loops a game second, as the maps'
+    /// `TimerStart(..., c_timeGame)` does; off: 22.4 loops a second (real seconds at
+    /// "faster"), which makes every limit 1.4 times as long.
+    pub game_time: bool,
+    /// The camera sits at the scenario's `camera_offset` from the map's centre; off: on
+    /// the centre.
+    pub camera_offset: bool,
+    /// The attacks of one game loop resolve one at a time in a seeded random order, as
+    /// SC2 updates units in a random order: a unit killed earlier in the loop does not
+    /// fire; off: all of a loop's attacks are decided first and land together.
+    pub loop_order: bool,
+    /// Damage lands at the weapon's damage point after the attack starts, and an attack
+    /// whose attacker is ordered away or dies first deals nothing; off: at the start.
+    pub damage_point: bool,
+    /// After its damage, a unit stays in its attack for the weapon's backswing (standing,
+    /// keeping its target) unless a new order comes; off: it is free at once.
+    pub backswing: bool,
 }
 
 impl Default for Mechanics {
@@ -50,6 +84,14 @@ impl Default for Mechanics {
             scan_range: true,
             call_for_help: true,
             leash: true,
+            scan_slots: true,
+            spawn_boxes: true,
+            opening_order: true,
+            game_time: true,
+            camera_offset: true,
+            loop_order: true,
+            damage_point: true,
+            backswing: true,
         }
     }
 }
@@ -61,6 +103,14 @@ pub enum Mechanic {
     ScanRange,
     CallForHelp,
     Leash,
+    ScanSlots,
+    SpawnBoxes,
+    OpeningOrder,
+    GameTime,
+    CameraOffset,
+    LoopOrder,
+    DamagePoint,
+    Backswing,
 }
 
 impl Mechanics {
@@ -70,6 +120,14 @@ impl Mechanics {
             Mechanic::ScanRange => self.scan_range = false,
             Mechanic::CallForHelp => self.call_for_help = false,
             Mechanic::Leash => self.leash = false,
+            Mechanic::ScanSlots => self.scan_slots = false,
+            Mechanic::SpawnBoxes => self.spawn_boxes = false,
+            Mechanic::OpeningOrder => self.opening_order = false,
+            Mechanic::GameTime => self.game_time = false,
+            Mechanic::CameraOffset => self.camera_offset = false,
+            Mechanic::LoopOrder => self.loop_order = false,
+            Mechanic::DamagePoint => self.damage_point = false,
+            Mechanic::Backswing => self.backswing = false,
         }
         self
     }
@@ -100,14 +158,67 @@ impl Count {
     }
 }
 
+/// Where the armies start. With `boxes`, as the reference maps do it: each unit drawn
+/// uniformly in its army's box (a coin decides which box is the player's), the enemy
+/// the player's point reflection unit by unit when the armies mirror each other, and
+/// overlaps moved apart as SC2 places units. Without (or with [`Mechanics::spawn_boxes`]
+/// off): one compact cluster per army in its half of the map, the cluster settings below.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct SpawnConfig {
+    pub boxes: Option<[SpawnBox; 2]>,
     /// Distance kept between a cluster and the map edge.
     pub edge_margin: f32,
     /// Smallest distance between the two clusters' facing edges.
     pub separation: f32,
     /// Free space between neighbouring units of one cluster.
     pub gap: f32,
+}
+
+impl SpawnConfig {
+    /// The cluster layout with its default settings.
+    pub const CLUSTER: SpawnConfig = SpawnConfig {
+        boxes: None,
+        edge_margin: 0.5,
+        separation: 4.0,
+        gap: 0.15,
+    };
+}
+
+/// An axis-aligned rectangle of the map, in world units.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SpawnBox {
+    pub min: [f32; 2],
+    pub max: [f32; 2],
+}
+
+impl SpawnBox {
+    pub fn centre(&self) -> Vec2 {
+        (Vec2::from(self.min) + Vec2::from(self.max)) / 2.0
+    }
+    pub fn half_size(&self) -> Vec2 {
+        (Vec2::from(self.max) - Vec2::from(self.min)) / 2.0
+    }
+    pub fn contains(&self, p: Vec2) -> bool {
+        p.cmpge(self.min.into()).all() && p.cmple(self.max.into()).all()
+    }
+}
+
+/// The episode's opening, as the reference maps' trigger gives it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Opening {
+    /// Where the built-in opponent's one group attack-move goes.
+    pub attack_move_to: OpeningTarget,
+    /// The player's units start selected (the maps' `_preselect` variants).
+    pub preselect: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub enum OpeningTarget {
+    /// The centre of the player's spawn box (of its cluster, in the cluster layout): the
+    /// maps' `OrderTargetingPoint(AbilityCommand("attack", 0), lv_centerPointPlayer1)`.
+    PlayerSpawnCentre,
+    /// A fixed point of the map.
+    Point([f32; 2]),
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -119,6 +230,10 @@ pub enum RewardFormula {
     Ltd,
     /// LTD2 on health only.
     Ltd2Health,
+    /// The reference maps' `LTD2_on_damage`: per damage event, sqrt(life before) -
+    /// sqrt(life after) times the damaged unit's own damage per loop. Only life counts:
+    /// damage to shields and regeneration are worth nothing.
+    Ltd2OnDamage,
     /// +1 win, 0 draw, -1 loss, on the last step only.
     WinLoss,
 }
@@ -137,9 +252,35 @@ pub struct FeatureConfig {
     pub buffs: bool,
 }
 
+/// SC2's game time: catalog times (weapon periods, damage points) and triggers' game-time
+/// timers count 16 game loops a game second; "faster" speed plays 22.4 loops a real second.
+pub const GAME_LOOPS_PER_GAME_SECOND: f32 = 16.0;
+
 impl Scenario {
+    /// The game loops an episode may last.
     pub fn time_limit_loops(&self) -> u32 {
-        (self.time_limit_s * crate::sim::GAME_LOOPS_PER_SECOND).round() as u32
+        if self.mechanics.game_time {
+            self.time_limit
+        } else {
+            (self.time_limit as f32 * crate::sim::GAME_LOOPS_PER_SECOND
+                / GAME_LOOPS_PER_GAME_SECOND)
+                .round() as u32
+        }
+    }
+
+    /// The camera's centre on the map.
+    pub fn camera_centre(&self) -> Vec2 {
+        let centre = Vec2::new(self.map_width, self.map_height) / 2.0;
+        if self.mechanics.camera_offset {
+            centre + Vec2::from(self.camera_offset)
+        } else {
+            centre
+        }
+    }
+
+    /// The spawn boxes in play, if the layout uses them.
+    pub fn spawn_boxes(&self) -> Option<[SpawnBox; 2]> {
+        self.spawn.boxes.filter(|_| self.mechanics.spawn_boxes)
     }
 
     pub fn with_mechanics(self, mechanics: Mechanics) -> Self {

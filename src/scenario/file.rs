@@ -10,6 +10,7 @@ use super::definition::*;
 use super::source::{AssetError, Source};
 use super::unit_types::{Check, UnitTypes};
 use crate::sim::spawn;
+use bevy::math::Vec2;
 
 impl Scenario {
     /// Loads a scenario file; unit type names are looked up in `unit_types`.
@@ -38,11 +39,22 @@ struct ScenarioFile {
     screen_size: Option<Spanned<i64>>,
     #[serde(default)]
     step_mul: Option<Spanned<i64>>,
-    time_limit_s: Spanned<f32>,
+    /// SC2 game seconds (16 game loops each), as the maps' `TimerStart(..., c_timeGame)`.
+    #[serde(default)]
+    time_limit_game_s: Option<Spanned<f32>>,
+    #[serde(default)]
+    time_limit_loops: Option<Spanned<i64>>,
+    /// Read only to say what replaced it.
+    #[serde(default)]
+    time_limit_s: Option<Spanned<toml::Value>>,
+    #[serde(default)]
+    camera_offset: Option<Spanned<[f32; 2]>>,
     player: ArmyFile,
     enemy: ArmyFile,
     #[serde(default)]
     spawn: SpawnFile,
+    #[serde(default)]
+    opening: OpeningFile,
     #[serde(default)]
     reward: RewardFile,
     features: FeaturesFile,
@@ -74,9 +86,32 @@ enum CountFile {
 #[derive(Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 struct SpawnFile {
+    boxes: Option<Spanned<Vec<BoxFile>>>,
     edge_margin: Option<Spanned<f32>>,
     separation: Option<Spanned<f32>>,
     gap: Option<Spanned<f32>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BoxFile {
+    min: [f32; 2],
+    max: [f32; 2],
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct OpeningFile {
+    attack_move_to: Option<Spanned<TargetFile>>,
+    #[serde(default)]
+    preselect: bool,
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum TargetFile {
+    Named(String),
+    Point([f32; 2]),
 }
 
 #[derive(Deserialize)]
@@ -139,7 +174,51 @@ fn thresholds(source: &Source, v: &Spanned<Vec<f32>>, field: &str) -> Result<Vec
     }
 }
 
+/// The longest time limit a file may set: an hour of game time.
+const MAX_TIME_LIMIT_LOOPS: u32 = 3600 * GAME_LOOPS_PER_GAME_SECOND as u32;
+
 impl ScenarioFile {
+    /// The time limit in game loops: exactly one of `time_limit_game_s` and `time_limit_loops`.
+    fn time_limit(&self, source: &Source, check: &Check) -> Result<u32, AssetError> {
+        if let Some(old) = &self.time_limit_s {
+            return Err(source.error(
+                old.span(),
+                "time_limit_s",
+                "is no longer read (its unit was ambiguous): write time_limit_game_s (SC2 game \
+                 seconds of 16 game loops, as the reference maps' timers count) or time_limit_loops",
+            ));
+        }
+        match (&self.time_limit_game_s, &self.time_limit_loops) {
+            (Some(seconds), None) => {
+                let limit = MAX_TIME_LIMIT_LOOPS as f32 / GAME_LOOPS_PER_GAME_SECOND;
+                let s = check.value(
+                    seconds,
+                    "time_limit_game_s",
+                    |x| x > 0.0 && x <= limit,
+                    &format!("in (0, {limit}]"),
+                )?;
+                Ok(((s * GAME_LOOPS_PER_GAME_SECOND).round() as u32).max(1))
+            }
+            (None, Some(loops)) => integer_in(
+                source,
+                loops,
+                "time_limit_loops",
+                1,
+                MAX_TIME_LIMIT_LOOPS.into(),
+            ),
+            (Some(_), Some(loops)) => Err(source.error(
+                loops.span(),
+                "time_limit_loops",
+                "give the time limit once: time_limit_game_s or time_limit_loops, not both",
+            )),
+            (None, None) => Err(source.error(
+                0..0,
+                "time_limit_game_s",
+                "missing field `time_limit_game_s` (or `time_limit_loops`): the episode's time limit",
+            )),
+        }
+    }
+
     fn validate(&self, source: &Source, unit_types: &UnitTypes) -> Result<Scenario, AssetError> {
         let check = Check {
             source,
@@ -147,22 +226,61 @@ impl ScenarioFile {
         };
         let map_width = check.positive(&self.map.width, "map.width")?;
         let map_height = check.positive(&self.map.height, "map.height")?;
+        let map = Vec2::new(map_width, map_height);
+        let on_map = |p: [f32; 2]| {
+            let p = Vec2::from(p);
+            p.is_finite() && p.cmpge(Vec2::ZERO).all() && p.cmple(map).all()
+        };
+        let boxes = match &self.spawn.boxes {
+            None => None,
+            Some(list) => {
+                let bad = |message: String| source.error(list.span(), "spawn.boxes", message);
+                let [a, b] = list.get_ref().as_slice() else {
+                    return Err(bad(format!(
+                        "{} boxes given: need exactly two (the armies' spawn regions)",
+                        list.get_ref().len()
+                    )));
+                };
+                let mut boxes = [a, b].map(|b| SpawnBox {
+                    min: b.min,
+                    max: b.max,
+                });
+                for (i, spawn_box) in boxes.iter_mut().enumerate() {
+                    let SpawnBox { min, max } = *spawn_box;
+                    if !(on_map(min) && on_map(max) && min[0] < max[0] && min[1] < max[1]) {
+                        return Err(bad(format!(
+                            "box {} ({min:?} to {max:?}) is not allowed: min must be below max \
+                             on both axes, and both corners on the {map_width} x {map_height} map",
+                            i + 1
+                        )));
+                    }
+                }
+                Some(boxes)
+            }
+        };
         let spawn = SpawnConfig {
+            boxes,
             edge_margin: self
                 .spawn
                 .edge_margin
                 .as_ref()
-                .map_or(Ok(0.5), |v| check.non_negative(v, "spawn.edge_margin"))?,
+                .map_or(Ok(SpawnConfig::CLUSTER.edge_margin), |v| {
+                    check.non_negative(v, "spawn.edge_margin")
+                })?,
             separation: self
                 .spawn
                 .separation
                 .as_ref()
-                .map_or(Ok(4.0), |v| check.non_negative(v, "spawn.separation"))?,
+                .map_or(Ok(SpawnConfig::CLUSTER.separation), |v| {
+                    check.non_negative(v, "spawn.separation")
+                })?,
             gap: self
                 .spawn
                 .gap
                 .as_ref()
-                .map_or(Ok(0.15), |v| check.non_negative(v, "spawn.gap"))?,
+                .map_or(Ok(SpawnConfig::CLUSTER.gap), |v| {
+                    check.non_negative(v, "spawn.gap")
+                })?,
         };
         let mut armies = Vec::with_capacity(2);
         for (side, army) in [("player", &self.player), ("enemy", &self.enemy)] {
@@ -195,24 +313,41 @@ impl ScenarioFile {
                     )));
                 }
             };
-            // Each army must fit in its half of the map, clear of the edges and of the other
-            // army, in the densest arrangement at least (the spawner falls back to it).
-            let dense = spawn::densest_cluster(count.max(), unit.radius, spawn.gap);
-            let need = 2.0 * spawn::shape_extent(&dense, unit.radius);
-            let room = 2.0 * spawn::half_room_of(map_width, map_height, &spawn);
-            if need.x > room.x || need.y > room.y {
-                return Err(bad_count(format!(
-                    "{} {}s cannot fit: the densest cluster needs {:.1} x {:.1} world units but each side has \
-                     {:.1} x {:.1} (map {map_width} x {map_height}, separation {}, edge margin {})",
-                    count.max(),
-                    unit.name,
-                    need.x,
-                    need.y,
-                    room.x,
-                    room.y,
-                    spawn.separation,
-                    spawn.edge_margin
-                )));
+            if spawn.boxes.is_some() && self.mechanics.spawn_boxes {
+                // Placement moves units apart wherever there is room on the map; a square
+                // lattice of the unit's diameter is room enough for sure.
+                let pitch = 2.0 * unit.radius;
+                let lattice = (map_width / pitch).floor() * (map_height / pitch).floor();
+                if count.max() as f32 > lattice / 2.0 {
+                    return Err(bad_count(format!(
+                        "{} {}s cannot fit: a {map_width} x {map_height} map has room for {} \
+                         units of radius {} per side",
+                        count.max(),
+                        unit.name,
+                        (lattice / 2.0) as u32,
+                        unit.radius
+                    )));
+                }
+            } else {
+                // Each army must fit in its half of the map, clear of the edges and of the
+                // other army, in the densest arrangement at least (the spawner falls back to it).
+                let dense = spawn::densest_cluster(count.max(), unit.radius, spawn.gap);
+                let need = 2.0 * spawn::shape_extent(&dense, unit.radius);
+                let room = 2.0 * spawn::half_room_of(map_width, map_height, &spawn);
+                if need.x > room.x || need.y > room.y {
+                    return Err(bad_count(format!(
+                        "{} {}s cannot fit: the densest cluster needs {:.1} x {:.1} world units but each side has \
+                         {:.1} x {:.1} (map {map_width} x {map_height}, separation {}, edge margin {})",
+                        count.max(),
+                        unit.name,
+                        need.x,
+                        need.y,
+                        room.x,
+                        room.y,
+                        spawn.separation,
+                        spawn.edge_margin
+                    )));
+                }
             }
             armies.push(Army {
                 unit: unit.clone(),
@@ -221,6 +356,58 @@ impl ScenarioFile {
         }
         let enemy = armies.pop().expect("two armies");
         let player = armies.pop().expect("two armies");
+        let mirrored = player.unit.name == enemy.unit.name && player.count == enemy.count;
+        if let (Some([a, b]), Some(list)) = (spawn.boxes, &self.spawn.boxes)
+            && mirrored
+            && (a.half_size() - b.half_size()).abs().max_element() > 1e-4
+        {
+            return Err(source.error(
+                list.span(),
+                "spawn.boxes",
+                "the armies mirror each other (the enemy is the player's point reflection), \
+                 so both boxes must have the same size",
+            ));
+        }
+        let time_limit = self.time_limit(source, &check)?;
+        let opening = Opening {
+            attack_move_to: match &self.opening.attack_move_to {
+                None => OpeningTarget::PlayerSpawnCentre,
+                Some(target) => match target.get_ref() {
+                    TargetFile::Named(name) if name == "player_spawn_centre" => {
+                        OpeningTarget::PlayerSpawnCentre
+                    }
+                    TargetFile::Point(p) if on_map(*p) => OpeningTarget::Point(*p),
+                    TargetFile::Named(name) => {
+                        return Err(source.error(
+                            target.span(),
+                            "opening.attack_move_to",
+                            format!(
+                                "`{name}` is not allowed: \"player_spawn_centre\" or a point [x, y]"
+                            ),
+                        ));
+                    }
+                    TargetFile::Point(p) => {
+                        return Err(source.error(
+                            target.span(),
+                            "opening.attack_move_to",
+                            format!("{p:?} is not on the {map_width} x {map_height} map"),
+                        ));
+                    }
+                },
+            },
+            preselect: self.opening.preselect,
+        };
+        let camera_offset = match &self.camera_offset {
+            None => [0.0, 0.0],
+            Some(v) if v.get_ref().iter().all(|x| x.is_finite()) => *v.get_ref(),
+            Some(v) => {
+                return Err(source.error(
+                    v.span(),
+                    "camera_offset",
+                    format!("{:?} is not allowed: must be finite", v.get_ref()),
+                ));
+            }
+        };
         let name = self.name.get_ref().trim().to_string();
         if name.is_empty() {
             return Err(source.error(self.name.span(), "name", "scenario name is empty"));
@@ -242,15 +429,12 @@ impl ScenarioFile {
                 .step_mul
                 .as_ref()
                 .map_or(Ok(8), |v| integer_in(source, v, "step_mul", 1, 10_000))?,
-            time_limit_s: check.value(
-                &self.time_limit_s,
-                "time_limit_s",
-                |x| x > 0.0 && x <= 3600.0,
-                "in (0, 3600]",
-            )?,
+            time_limit,
+            camera_offset,
             player,
             enemy,
             spawn,
+            opening,
             reward: RewardConfig {
                 formula: self.reward.formula,
                 win_bonus: self.reward.win_bonus,

@@ -12,8 +12,8 @@ pub(crate) mod source;
 mod unit_types;
 
 pub use definition::{
-    Army, Count, FeatureConfig, Mechanic, Mechanics, RewardConfig, RewardFormula, Scenario,
-    SpawnConfig,
+    Army, Count, FeatureConfig, GAME_LOOPS_PER_GAME_SECOND, Mechanic, Mechanics, Opening,
+    OpeningTarget, RewardConfig, RewardFormula, Scenario, SpawnBox, SpawnConfig,
 };
 pub use shipped::{SHIPPED_SCENARIOS, expand_all, resolve_scenario};
 pub use source::AssetError;

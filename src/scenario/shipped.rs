@@ -6,8 +6,10 @@ use super::definition::Scenario;
 use super::source::AssetError;
 use super::unit_types::UnitTypes;
 
-/// Scenario files shipped in `scenarios/`, embedded so the binary runs from anywhere.
-pub const SHIPPED_SCENARIOS: [(&str, &str); 17] = [
+/// Scenario files shipped in `scenarios/`, embedded so the binary runs from anywhere: the
+/// reference work's maps, each also as its `_preselect` variant (the army selected at the
+/// start), but the mixed-size `4-32m`, which has none.
+pub const SHIPPED_SCENARIOS: [(&str, &str); 33] = [
     ("4m", include_str!("../../scenarios/4m.toml")),
     ("8m", include_str!("../../scenarios/8m.toml")),
     ("16m", include_str!("../../scenarios/16m.toml")),
@@ -25,6 +27,70 @@ pub const SHIPPED_SCENARIOS: [(&str, &str); 17] = [
     ("8z", include_str!("../../scenarios/8z.toml")),
     ("16z", include_str!("../../scenarios/16z.toml")),
     ("32z", include_str!("../../scenarios/32z.toml")),
+    (
+        "4m_preselect",
+        include_str!("../../scenarios/4m_preselect.toml"),
+    ),
+    (
+        "8m_preselect",
+        include_str!("../../scenarios/8m_preselect.toml"),
+    ),
+    (
+        "16m_preselect",
+        include_str!("../../scenarios/16m_preselect.toml"),
+    ),
+    (
+        "32m_preselect",
+        include_str!("../../scenarios/32m_preselect.toml"),
+    ),
+    (
+        "4s_preselect",
+        include_str!("../../scenarios/4s_preselect.toml"),
+    ),
+    (
+        "8s_preselect",
+        include_str!("../../scenarios/8s_preselect.toml"),
+    ),
+    (
+        "16s_preselect",
+        include_str!("../../scenarios/16s_preselect.toml"),
+    ),
+    (
+        "32s_preselect",
+        include_str!("../../scenarios/32s_preselect.toml"),
+    ),
+    (
+        "4h_preselect",
+        include_str!("../../scenarios/4h_preselect.toml"),
+    ),
+    (
+        "8h_preselect",
+        include_str!("../../scenarios/8h_preselect.toml"),
+    ),
+    (
+        "16h_preselect",
+        include_str!("../../scenarios/16h_preselect.toml"),
+    ),
+    (
+        "32h_preselect",
+        include_str!("../../scenarios/32h_preselect.toml"),
+    ),
+    (
+        "4z_preselect",
+        include_str!("../../scenarios/4z_preselect.toml"),
+    ),
+    (
+        "8z_preselect",
+        include_str!("../../scenarios/8z_preselect.toml"),
+    ),
+    (
+        "16z_preselect",
+        include_str!("../../scenarios/16z_preselect.toml"),
+    ),
+    (
+        "32z_preselect",
+        include_str!("../../scenarios/32z_preselect.toml"),
+    ),
 ];
 
 /// Resolves a scenario argument: a path to a file, or the name of a shipped scenario.
@@ -53,7 +119,7 @@ pub fn resolve_scenario(arg: &str, unit_types: &UnitTypes) -> Result<Scenario, A
 }
 
 /// Scenario arguments with `all` replaced by the 16 fixed-size shipped scenarios (every
-/// shipped one but the mixed-size `4-32m`).
+/// shipped one but the mixed-size `4-32m` and the `_preselect` variants).
 pub fn expand_all(args: &[String]) -> Vec<String> {
     let mut out = Vec::new();
     for arg in args {
@@ -61,7 +127,7 @@ pub fn expand_all(args: &[String]) -> Vec<String> {
             out.extend(
                 SHIPPED_SCENARIOS
                     .iter()
-                    .filter(|(name, _)| *name != "4-32m")
+                    .filter(|(name, _)| *name != "4-32m" && !name.ends_with("_preselect"))
                     .map(|(name, _)| name.to_string()),
             );
         } else {

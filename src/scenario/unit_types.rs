@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 use toml::Spanned;
 
+use super::definition::GAME_LOOPS_PER_GAME_SECOND;
 use super::source::{AssetError, Source};
 use crate::sim::GAME_LOOPS_PER_SECOND;
 
@@ -39,16 +40,40 @@ pub struct WeaponStats {
     pub cooldown_s: f32,
     /// Edge-to-edge range.
     pub range: f32,
+    /// From the attack's start to its damage, in SC2 game seconds (catalog time, 16 game
+    /// loops each), as `WeaponData.xml`'s `DamagePoint` gives it.
+    pub damage_point_game_s: f32,
+    /// After the damage, how long the unit stays in its attack (standing, keeping its
+    /// target) unless a new order comes, in SC2 game seconds (`WeaponData.xml`'s `Backswing`).
+    pub backswing_game_s: f32,
+    /// The damage is dealt at the damage point itself (SC2's Gauss rifle, melee claws);
+    /// otherwise the weapon launches a missile then (flight is not modelled: the missiles
+    /// launched in one game loop land together at its end, so they can overkill).
+    pub instant_hit: bool,
 }
 
 impl WeaponStats {
     pub fn cooldown_loops(&self) -> f32 {
         self.cooldown_s * GAME_LOOPS_PER_SECOND
     }
+    /// Whole game loops from the attack's start to its damage: SC2 advances its timers a
+    /// loop at a time, so a damage point of 0.05 game seconds (0.8 loops) lands one loop on.
+    pub fn damage_point_loops(&self) -> u32 {
+        whole_loops(self.damage_point_game_s)
+    }
+    /// Whole game loops of the backswing (0.75 game seconds: 12 loops).
+    pub fn backswing_loops(&self) -> u32 {
+        whole_loops(self.backswing_game_s)
+    }
     /// Damage per game loop, the `dpf` of the LTD2 reward.
     pub fn damage_per_loop(&self) -> f32 {
         self.damage / self.cooldown_loops()
     }
+}
+
+/// Game seconds as the whole game loops SC2's timers take to run them out.
+fn whole_loops(game_s: f32) -> u32 {
+    (game_s * GAME_LOOPS_PER_GAME_SECOND - 1e-4).ceil().max(0.0) as u32
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -191,6 +216,16 @@ struct WeaponEntry {
     range: Spanned<f32>,
     #[serde(default)]
     bonus: Option<BonusEntry>,
+    #[serde(default)]
+    damage_point_game_s: Option<Spanned<f32>>,
+    #[serde(default)]
+    backswing_game_s: Option<Spanned<f32>>,
+    #[serde(default = "instant")]
+    instant_hit: bool,
+}
+
+fn instant() -> bool {
+    true
 }
 
 #[derive(Deserialize)]
@@ -269,7 +304,34 @@ impl UnitEntry {
             },
             cooldown_s: weapon_check.positive(&self.weapon.cooldown_s, "cooldown_s")?,
             range: weapon_check.positive(&self.weapon.range, "range")?,
+            damage_point_game_s: weapon_check.optional_non_negative(
+                &self.weapon.damage_point_game_s,
+                "damage_point_game_s",
+                0.0,
+            )?,
+            backswing_game_s: weapon_check.optional_non_negative(
+                &self.weapon.backswing_game_s,
+                "backswing_game_s",
+                0.0,
+            )?,
+            instant_hit: self.weapon.instant_hit,
         };
+        // The damage must land before the weapon is ready again (one attack at a time).
+        if let Some(point) = &self.weapon.damage_point_game_s
+            && weapon.damage_point_loops() as f32 >= weapon.cooldown_loops()
+        {
+            return Err(source.error(
+                point.span(),
+                "weapon.damage_point_game_s",
+                format!(
+                    "{} is not allowed: the damage point ({} game loops) must be shorter than the \
+                     cooldown ({:.1} game loops)",
+                    weapon.damage_point_game_s,
+                    weapon.damage_point_loops(),
+                    weapon.cooldown_loops()
+                ),
+            ));
+        }
         Ok(UnitType {
             name,
             sc2_id: *self.sc2_id.get_ref(),

@@ -1,22 +1,24 @@
-//! Weapons, damage and deaths.
-//!
-//! All attacks of a loop are decided from the state at the start of the phase and then
-//! applied together, so two units can kill each other in the same loop (a draw).
+//! Weapons, damage and deaths: attacks with SC2's damage point, resolved in SC2's random
+//! order within a game loop (see [`fire_weapons`]).
+
+use std::sync::Arc;
 
 use bevy::prelude::*;
 use rand::RngExt;
+use rand::seq::SliceRandom;
 
 use super::components::*;
-use super::episode::{EpisodeState, SimRng};
+use super::episode::{ActiveScenario, EpisodeState, SimRng};
 use super::physics::edge_distance;
 use super::{GameLoop, GameLoopSet};
-use crate::scenario::Attributes;
+use crate::scenario::{Attributes, UnitType};
 
 pub struct CombatPlugin;
 
 impl Plugin for CombatPlugin {
     fn build(&self, app: &mut App) {
         app.init_resource::<HitLog>()
+            .init_resource::<DamageLog>()
             .add_systems(GameLoop, fire_weapons.in_set(GameLoopSet::Weapons))
             .add_systems(
                 GameLoop,
@@ -42,6 +44,22 @@ pub struct Hit {
 #[derive(Resource, Default, Debug)]
 pub struct HitLog(pub Vec<Hit>);
 
+/// What one hit did to its victim's life (SC2's `UnitDamaged` event, as map triggers see it).
+#[derive(Debug, Clone)]
+pub struct DamageEvent {
+    pub victim_side: Side,
+    pub victim_type: Arc<UnitType>,
+    pub life_before: f32,
+    /// At least 0.
+    pub life_after: f32,
+}
+
+/// The episode's damage events since a reader last took them
+/// ([`Simulation::take_damage_events`](super::Simulation::take_damage_events)); emptied
+/// at each episode start.
+#[derive(Resource, Default, Debug)]
+pub struct DamageLog(pub Vec<DamageEvent>);
+
 /// Cooldown jitter in game loops, inclusive (SC2 randomises attack timing).
 pub const COOLDOWN_JITTER: std::ops::RangeInclusive<i32> = -1..=2;
 
@@ -64,40 +82,79 @@ pub fn damage_dealt(weapon: &Weapon, target: Attributes, shields: f32, armour: f
     (to_shields, to_health)
 }
 
+/// What a weapon does this loop.
+#[derive(Debug, Clone, Copy)]
+enum WeaponEvent {
+    /// Ready, with its target in range: the attack starts (and the cooldown with it).
+    Start { attacker: Entity, victim: Entity },
+    /// An attack started earlier reaches its damage point.
+    Strike { attacker: Entity, victim: Entity },
+}
+
+type AttackerQuery<'a> = (
+    Entity,
+    &'a Transform,
+    &'a Radius,
+    &'a Weapon,
+    &'a Target,
+    &'a mut WeaponCooldown,
+    &'a mut Swing,
+    &'a mut Backswing,
+);
+
+type VictimQuery<'a> = (
+    &'a Side,
+    &'a UnitKind,
+    &'a Transform,
+    &'a Radius,
+    &'a UnitAttributes,
+    &'a Armour,
+    &'a mut Health,
+    &'a mut Shields,
+    &'a mut LastDamaged,
+);
+
+/// The weapons phase. Each weapon's event of the loop (an attack starting, or reaching its
+/// damage point) is collected, then they resolve one at a time in a seeded random order, as
+/// SC2 updates units in a random order within a game loop: a unit killed earlier in the loop
+/// does nothing, no attack starts at a unit with no health left, and an instant-hit weapon
+/// deals nothing to one. Missiles (weapons that are not instant-hit) launched this loop land
+/// together at its end. An attack deals nothing when its attacker aims elsewhere by its
+/// damage point (ordered away, or retargeted). An attack that strikes leaves its attacker
+/// in its backswing. With `loop_order` off, every event is decided from the state at the
+/// start of the phase and all damage lands at its end; with `damage_point` off, damage
+/// comes as the attack starts.
 fn fire_weapons(
-    mut attackers: Query<(
-        Entity,
-        &Transform,
-        &Radius,
-        &Weapon,
-        &Target,
-        &mut WeaponCooldown,
-    )>,
-    mut victims: Query<(
-        &Side,
-        &Transform,
-        &Radius,
-        &UnitAttributes,
-        &Armour,
-        &mut Health,
-        &mut Shields,
-        &mut LastDamaged,
-    )>,
+    mut attackers: Query<AttackerQuery>,
+    mut victims: Query<VictimQuery>,
+    scenario: Res<ActiveScenario>,
     episode: Res<EpisodeState>,
     mut rng: ResMut<SimRng>,
     mut hits: ResMut<HitLog>,
-    mut attacks: Local<Vec<(Entity, Entity, Weapon)>>,
+    mut damage: ResMut<DamageLog>,
+    mut events: Local<Vec<WeaponEvent>>,
+    mut in_flight: Local<Vec<(Entity, Entity, Weapon)>>,
 ) {
-    attacks.clear();
-    for (entity, transform, radius, weapon, target, mut cooldown) in &mut attackers {
+    let mechanics = scenario.0.mechanics;
+    let now = episode.game_loop;
+    let mut logs = (hits.as_mut(), damage.as_mut());
+    events.clear();
+    for (attacker, transform, radius, weapon, target, mut cooldown, swing, _) in &mut attackers {
         if cooldown.0 > 0.0 {
             cooldown.0 -= 1.0;
+        }
+        if let Some((victim, due)) = swing.0 {
+            // One attack at a time: the damage point is shorter than the cooldown.
+            if due <= now {
+                events.push(WeaponEvent::Strike { attacker, victim });
+            }
+            continue;
         }
         let Some(victim) = target.0 else { continue };
         if cooldown.0 > 0.0 {
             continue;
         }
-        let Ok((_, t, r, ..)) = victims.get(victim) else {
+        let Ok((_, _, t, r, ..)) = victims.get(victim) else {
             continue;
         };
         if edge_distance(
@@ -109,31 +166,105 @@ fn fire_weapons(
         {
             continue;
         }
-        let jitter = rng.0.random_range(COOLDOWN_JITTER) as f32;
-        // Keep the fractional remainder so the mean interval equals the base cooldown.
-        cooldown.0 += weapon.cooldown_loops + jitter;
-        attacks.push((entity, victim, *weapon));
+        events.push(WeaponEvent::Start { attacker, victim });
     }
-    for (attacker, victim, weapon) in attacks.drain(..) {
-        let Ok((side, transform, radius, attributes, armour, mut health, mut shields, mut last)) =
-            victims.get_mut(victim)
-        else {
+    if mechanics.loop_order {
+        events.shuffle(&mut rng.0);
+    }
+    let alive = |victims: &Query<VictimQuery>, unit: Entity| {
+        victims
+            .get(unit)
+            .is_ok_and(|(.., health, _, _)| health.current > 0.0)
+    };
+    for event in events.drain(..) {
+        let (attacker, victim, strikes) = match event {
+            WeaponEvent::Start { attacker, victim } => {
+                if !alive(&victims, attacker) || !alive(&victims, victim) {
+                    continue;
+                }
+                let Ok((.., weapon, _, mut cooldown, mut swing, _)) = attackers.get_mut(attacker)
+                else {
+                    continue;
+                };
+                let jitter = rng.0.random_range(COOLDOWN_JITTER) as f32;
+                // Keep the fractional remainder so the mean interval equals the base cooldown.
+                cooldown.0 += weapon.cooldown_loops + jitter;
+                let delay = if mechanics.damage_point {
+                    weapon.damage_point_loops
+                } else {
+                    0
+                };
+                if delay > 0 {
+                    swing.0 = Some((victim, now + delay));
+                }
+                (attacker, victim, delay == 0)
+            }
+            WeaponEvent::Strike { attacker, victim } => {
+                let Ok((.., target, _, mut swing, _)) = attackers.get_mut(attacker) else {
+                    continue;
+                };
+                swing.0 = None;
+                let still_aimed = target.0 == Some(victim);
+                (attacker, victim, still_aimed && alive(&victims, attacker))
+            }
+        };
+        if !strikes {
+            continue;
+        }
+        let Ok((.., weapon, _, _, _, mut backswing)) = attackers.get_mut(attacker) else {
             continue;
         };
-        let (to_shields, to_health) =
-            damage_dealt(&weapon, attributes.0, shields.current, armour.0);
-        shields.current -= to_shields;
-        health.current -= to_health;
-        last.0 = Some(episode.game_loop);
-        hits.0.push(Hit {
-            attacker,
-            victim,
+        let weapon = *weapon;
+        if !mechanics.loop_order || !weapon.instant_hit {
+            in_flight.push((attacker, victim, weapon));
+        } else if alive(&victims, victim) {
+            land(&mut victims, &mut logs, now, (attacker, victim, weapon));
+        } else {
+            // Held fire: no attack to recover from.
+            continue;
+        }
+        if mechanics.backswing {
+            backswing.0 = Some(now + weapon.backswing_loops);
+        }
+    }
+    for missile in in_flight.drain(..) {
+        land(&mut victims, &mut logs, now, missile);
+    }
+}
+
+/// The damage of one attack on its victim (still there), logged for the order rules.
+fn land(
+    victims: &mut Query<VictimQuery>,
+    (hits, damage): &mut (&mut HitLog, &mut DamageLog),
+    now: u32,
+    (attacker, victim, weapon): (Entity, Entity, Weapon),
+) {
+    let Ok((side, kind, transform, radius, attributes, armour, mut health, mut shields, mut last)) =
+        victims.get_mut(victim)
+    else {
+        return;
+    };
+    let (to_shields, to_health) = damage_dealt(&weapon, attributes.0, shields.current, armour.0);
+    shields.current -= to_shields;
+    let life_before = health.current.max(0.0);
+    health.current -= to_health;
+    last.0 = Some(now);
+    if to_health > 0.0 {
+        damage.0.push(DamageEvent {
             victim_side: *side,
-            victim_position: transform.translation.truncate(),
-            victim_radius: radius.0,
-            damage: to_shields + to_health,
+            victim_type: kind.0.clone(),
+            life_before,
+            life_after: health.current.max(0.0),
         });
     }
+    hits.0.push(Hit {
+        attacker,
+        victim,
+        victim_side: *side,
+        victim_position: transform.translation.truncate(),
+        victim_radius: radius.0,
+        damage: to_shields + to_health,
+    });
 }
 
 fn any_dead(units: Query<&Health>) -> bool {

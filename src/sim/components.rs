@@ -51,6 +51,12 @@ pub struct Weapon {
     pub bonus: Option<(Attribute, f32)>,
     pub cooldown_loops: f32,
     pub range: f32,
+    /// Game loops from an attack's start to its damage.
+    pub damage_point_loops: u32,
+    /// Game loops the unit stays in its attack after the damage.
+    pub backswing_loops: u32,
+    /// Damage is dealt at the damage point (otherwise a missile is launched then).
+    pub instant_hit: bool,
 }
 
 #[derive(Component, Debug, Clone, Copy, PartialEq)]
@@ -62,6 +68,16 @@ pub struct Speed(pub f32);
 /// Game loops until the weapon is ready; at or below 0 it is ready.
 #[derive(Component, Debug, Clone, Copy, PartialEq, Default)]
 pub struct WeaponCooldown(pub f32);
+
+/// An attack under way: its target and the game loop of the episode at which its damage
+/// point comes.
+#[derive(Component, Debug, Clone, Copy, PartialEq, Default)]
+pub struct Swing(pub Option<(Entity, u32)>);
+
+/// The game loop of the episode until which the unit stays in its last attack (SC2's
+/// backswing): it stands and keeps its target, unless a new order comes first.
+#[derive(Component, Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Backswing(pub Option<u32>);
 
 /// What the unit was told to do (SC2 order semantics, see `orders.rs`).
 #[derive(Component, Debug, Clone, Copy, PartialEq, Default)]
@@ -87,9 +103,19 @@ pub struct Home(pub Vec2);
 #[derive(Component, Debug, Clone, Copy, PartialEq, Default)]
 pub struct Settled(pub Option<Vec2>);
 
-/// Game loop of the episode at which the unit last called for help.
+/// The unit's recent calls for help: each attacker it called against and the game loop of
+/// the call (SC2's call period runs per victim and attacker).
+#[derive(Component, Debug, Clone, PartialEq, Eq, Default)]
+pub struct HelpCalls(pub Vec<(Entity, u32)>);
+
+/// The unit's slot among SC2's target scans, which come every [`SCAN_PERIOD`] game loops
+/// on a phase of the unit's own: it searches when `(game loop + phase) % SCAN_PERIOD == 0`.
 #[derive(Component, Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct LastHelpCall(pub Option<u32>);
+pub struct ScanPhase(pub u32);
+
+/// Game loops between a unit's target scans (measured on an SC2 4.10 client: every unit
+/// searches once every 8 loops, on a phase set by its tag).
+pub const SCAN_PERIOD: u32 = 8;
 
 #[derive(Component, Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Selected(pub bool);

@@ -4,9 +4,10 @@ use std::sync::Arc;
 
 use bevy::prelude::*;
 use bevy_rapier2d::prelude::*;
-use rand::SeedableRng;
+use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
+use super::combat::{DamageLog, HitLog};
 use super::components::*;
 use super::outcome::Outcome;
 use super::spawn;
@@ -41,6 +42,8 @@ pub struct EpisodeState {
     pub game_loop: u32,
     pub status: EpisodeStatus,
     pub player_on_left: bool,
+    /// The centre of the player's spawn box (or cluster): the opening order's default goal.
+    pub player_spawn_centre: Vec2,
 }
 
 pub struct EpisodePlugin;
@@ -52,6 +55,7 @@ impl Plugin for EpisodePlugin {
             game_loop: 0,
             status: EpisodeStatus::Running,
             player_on_left: true,
+            player_spawn_centre: Vec2::ZERO,
         })
         .add_systems(EpisodeStart, spawn_armies.in_set(EpisodeStartSet::Spawn))
         .add_systems(
@@ -67,26 +71,42 @@ fn spawn_armies(
     scenario: Res<ActiveScenario>,
     mut rng: ResMut<SimRng>,
     mut episode: ResMut<EpisodeState>,
+    mut hits: ResMut<HitLog>,
+    mut damage: ResMut<DamageLog>,
     units: Query<Entity, With<Side>>,
 ) {
     for unit in &units {
         commands.entity(unit).despawn();
     }
+    hits.0.clear();
+    damage.0.clear();
     let scenario = &scenario.0;
     let layout = spawn::layout(scenario, &mut rng.0);
     let player_type = Arc::new(scenario.player.unit.clone());
     let enemy_type = Arc::new(scenario.enemy.unit.clone());
-    for p in &layout.player {
-        commands.spawn(unit_bundle(&player_type, Side::Player, *p));
+    // SC2's scan slot follows the unit's tag, in creation order: the maps create the
+    // player's unit i, then the enemy's; where the slots fall on the episode's first loop
+    // depends on the game loop the map is at, drawn here.
+    let first_slot = rng.0.random_range(0..SCAN_PERIOD);
+    let phase = |created: usize| ScanPhase((first_slot + created as u32) % SCAN_PERIOD);
+    for (i, p) in layout.player.iter().enumerate() {
+        let mut unit = commands.spawn(unit_bundle(&player_type, Side::Player, *p));
+        unit.insert(phase(2 * i));
+        if scenario.opening.preselect {
+            unit.insert(Selected(true));
+        }
     }
-    for p in &layout.enemy {
-        commands.spawn(unit_bundle(&enemy_type, Side::Enemy, *p));
+    for (i, p) in layout.enemy.iter().enumerate() {
+        commands
+            .spawn(unit_bundle(&enemy_type, Side::Enemy, *p))
+            .insert(phase(2 * i + 1));
     }
     *episode = EpisodeState {
         index: episode.index + 1,
         game_loop: 0,
         status: EpisodeStatus::Running,
         player_on_left: layout.player_on_left,
+        player_spawn_centre: layout.player_spawn_centre,
     };
 }
 
@@ -112,6 +132,9 @@ pub fn unit_bundle(unit: &Arc<UnitType>, side: Side, position: Vec2) -> impl Bun
                 bonus: w.bonus,
                 cooldown_loops: w.cooldown_loops(),
                 range: w.range,
+                damage_point_loops: w.damage_point_loops(),
+                backswing_loops: w.backswing_loops(),
+                instant_hit: w.instant_hit,
             },
             Radius(unit.radius),
             Speed(unit.speed),
@@ -133,8 +156,11 @@ pub fn unit_bundle(unit: &Arc<UnitType>, side: Side, position: Vec2) -> impl Bun
             Target(None),
             Home(position),
             Settled(None),
-            LastHelpCall(None),
+            HelpCalls::default(),
+            ScanPhase(0),
             WeaponCooldown(0.0),
+            Swing(None),
+            Backswing(None),
             LastDamaged(None),
             Selected(false),
         ),

@@ -28,7 +28,7 @@ pub mod spawn;
 use bevy::ecs::schedule::ScheduleLabel;
 use bevy::prelude::*;
 
-pub use combat::{CombatPlugin, Hit, HitLog, damage_dealt};
+pub use combat::{CombatPlugin, DamageEvent, DamageLog, Hit, HitLog, damage_dealt};
 pub use components::*;
 pub use episode::{ActiveScenario, EpisodePlugin, EpisodeState, EpisodeStatus, SimRng};
 pub use idle::{IdleReport, play_idle};

@@ -11,6 +11,7 @@ use bevy::prelude::*;
 use bevy_rapier2d::prelude::{Dominance, Velocity};
 
 use super::components::*;
+use super::episode::EpisodeState;
 use super::orders::arrived;
 use super::physics::edge_distance;
 use super::{GAME_LOOPS_PER_SECOND, GameLoop, GameLoopSet};
@@ -65,12 +66,14 @@ type SteerQuery<'a> = (
     &'a Order,
     &'a Target,
     &'a Home,
+    &'a Backswing,
     &'a mut Velocity,
     &'a mut Dominance,
 );
 
 fn steer(
     mut units: Query<SteerQuery>,
+    episode: Res<EpisodeState>,
     mut bodies: Local<Vec<Body>>,
     mut entities: Local<EntityIndex>,
     mut scratch: Local<Vec<(Vec2, f32)>>,
@@ -91,10 +94,12 @@ fn steer(
     entities.rebuild(bodies.iter().map(|b| b.entity));
 
     // First where everyone goes (and so who stands still), then how they get there.
-    for (entity, _, _, _, weapon, order, target, home, ..) in &units {
+    for (entity, _, _, _, weapon, order, target, home, backswing, ..) in &units {
         let me = entities.get(entity).expect("every unit has a body");
         let aimed = target.0.and_then(|t| entities.get(t)).map(|t| bodies[t]);
         bodies[me].goal = match (aimed, order) {
+            // Still in its last attack (SC2's backswing).
+            _ if backswing.0.is_some_and(|end| episode.game_loop < end) => None,
             // In range: stand and fire (SC2 units stop to attack).
             (Some(t), _)
                 if edge_distance(bodies[me].position, bodies[me].radius, t.position, t.radius)
@@ -112,7 +117,7 @@ fn steer(
         };
     }
 
-    for (entity, _, _, speed, weapon, _, _, _, mut velocity, mut dominance) in &mut units {
+    for (entity, _, _, speed, weapon, _, _, _, _, mut velocity, mut dominance) in &mut units {
         let me = bodies[entities.get(entity).expect("every unit has a body")];
         dominance.set_if_neq(Dominance {
             groups: if me.standing() { HOLDING } else { MOVING },

@@ -1,14 +1,23 @@
 //! SC2 order semantics and target acquisition, decided once per game loop.
 //!
 //! - Idle: acquires enemies within its scan range, the unit that hit it (from any
-//!   distance), or the attacker of an ally within its help radius that called for help;
-//!   a unit firing at an armed target keeps it. It chases from where it rests (home) and
-//!   gives up once the target is beyond its leash from there, walking back ignoring
-//!   enemies; when a chase ends otherwise it walks back home, still scanning.
+//!   distance), or the attacker of an ally within its help radius that called for help
+//!   (the nearest such attacker; a victim calls at most once per interval against each
+//!   attacker); a unit firing at an armed target keeps it, one still approaching its
+//!   target answers each newer call. It chases from where it rests (home) and gives up
+//!   once it is more than its leash plus its own diameter from there, walking back
+//!   ignoring enemies; when a chase ends otherwise it walks back home, still scanning.
+//! - Scans for targets in scan range come every [`SCAN_PERIOD`] loops, on each unit's own
+//!   phase ([`ScanPhase`]); between them a unit keeps what it has. Being hit and calls
+//!   for help are answered at once. (All of this as measured on an SC2 4.10 client:
+//!   AceAtDev/rts-cc2, `docs/native-feel-fit.md`, `docs/native-autonomous-observations.md`.)
 //! - Move: goes to the point ignoring enemies and damage; idle on arrival.
 //! - AttackMove: engages enemies met on the way (those that can fight back first, then the
-//!   nearest; keeps a target while it stays in weapon range; answers its own attacker; no
-//!   leash); idle on arrival.
+//!   nearest; keeps a target while it stays in weapon range, and between scans; answers
+//!   its own attacker, and with nothing else to fight a call for help; no leash); idle on
+//!   arrival.
+//! - After its damage, a unit in Idle or AttackMove stays in its attack for the weapon's
+//!   backswing ([`Backswing`]): no new target, no leaving; it searches as it ends.
 //! - AttackUnit: that unit and nothing else, friend or foe, until it dies; then idle.
 //!
 //! One order given to several units is a group order (see [`group_goals`]).
@@ -87,8 +96,6 @@ struct Seen {
     armed: bool,
     /// The shared point it stopped at, while it stands there idle.
     settled: Option<Vec2>,
-    last_help_call: Option<u32>,
-    help_interval: u32,
 }
 
 /// A hit unit asking idle allies near it for help against its attacker.
@@ -111,11 +118,13 @@ struct OrdersUnit {
     radius: &'static Radius,
     weapon: &'static Weapon,
     awareness: &'static Awareness,
+    scan_phase: &'static ScanPhase,
+    backswing: &'static Backswing,
     order: &'static mut Order,
     target: &'static mut Target,
     home: &'static mut Home,
     settled: &'static mut Settled,
-    last_call: &'static mut LastHelpCall,
+    help_calls: &'static mut HelpCalls,
 }
 
 fn resolve_orders(
@@ -141,24 +150,26 @@ fn resolve_orders(
                 .settled
                 .0
                 .filter(|_| *u.order == Order::Idle && u.target.0.is_none()),
-            last_help_call: u.last_call.0,
-            help_interval: u.awareness.help_interval_loops,
         }
     }));
     entities.rebuild(seen.iter().map(|s| s.entity));
     let find = |e: Entity| entities.get(e).map(|i| seen[i]);
     let enemy_of = |side: Side, e: Entity| find(e).filter(|a| a.side != side);
 
-    // Each victim of an enemy's hit calls for help, at most once per its interval (a
-    // victim that died of the hit still calls).
+    // Each victim of an enemy's hit calls for help against that attacker, at most once per
+    // its interval (a victim that died of the hit still calls).
     calls.clear();
     if mechanics.call_for_help {
         for hit in &hits.0 {
-            let ready = find(hit.victim).is_none_or(|v| {
-                v.last_help_call
-                    .is_none_or(|t| now.saturating_sub(t) >= v.help_interval)
-            });
-            let fresh = calls.iter().all(|c| c.victim != hit.victim);
+            let ready = units.get(hit.victim).is_ok_and(|v| {
+                !v.help_calls.0.iter().any(|(attacker, at)| {
+                    *attacker == hit.attacker
+                        && now.saturating_sub(*at) < v.awareness.help_interval_loops
+                })
+            }) || find(hit.victim).is_none();
+            let fresh = calls
+                .iter()
+                .all(|c| (c.victim, c.attacker) != (hit.victim, hit.attacker));
             if ready && fresh && enemy_of(hit.victim_side, hit.attacker).is_some() {
                 calls.push(HelpCall {
                     victim: hit.victim,
@@ -178,11 +189,13 @@ fn resolve_orders(
         radius,
         weapon,
         awareness,
+        scan_phase,
+        backswing,
         mut order,
         mut target,
         mut home,
         mut settled,
-        mut last_call,
+        mut help_calls,
     } in &mut units
     {
         let me = find(entity).expect("every unit was seen");
@@ -195,9 +208,18 @@ fn resolve_orders(
         } else {
             weapon.range
         };
+        // Still in its last attack: nothing changes of its own accord (a new order given
+        // through the simulation ends the backswing); once out of it, it searches at once.
+        let recovering = backswing.0.is_some_and(|end| now < end);
+        let scanning = !mechanics.scan_slots
+            || (now + scan_phase.0).is_multiple_of(SCAN_PERIOD)
+            || backswing.0 == Some(now);
         // Best enemy within scan range: those that can fight back first, then the nearest
-        // (ties: spawn order).
+        // (ties: spawn order); only on the unit's scan slot.
         let scan = || {
+            if !scanning {
+                return None;
+            }
             seen.iter()
                 .filter(|s| s.side != me.side)
                 .map(|s| (s, edge_distance(position, radius.0, s.position, s.radius)))
@@ -211,6 +233,7 @@ fn resolve_orders(
                 .filter(|hit| hit.victim == entity)
                 .find_map(|hit| enemy_of(*side, hit.attacker).map(|a| a.entity))
         };
+        // The nearest attacker among the calls of allies within the help radius.
         let called_by = || {
             calls
                 .iter()
@@ -218,7 +241,12 @@ fn resolve_orders(
                 .filter(|c| {
                     edge_distance(position, radius.0, c.position, c.radius) <= awareness.help_radius
                 })
-                .find_map(|c| enemy_of(*side, c.attacker).map(|a| a.entity))
+                .filter_map(|c| enemy_of(*side, c.attacker))
+                .min_by(|a, b| {
+                    let d = |s: &Seen| edge_distance(position, radius.0, s.position, s.radius);
+                    d(a).total_cmp(&d(b))
+                })
+                .map(|a| a.entity)
         };
         // A unit sent to `goal` is there, or touches a unit that already stopped at it.
         let reached = |goal: Vec2| {
@@ -232,6 +260,9 @@ fn resolve_orders(
         };
 
         let (next_order, next_target, rest_at) = match *order {
+            Order::Idle | Order::AttackMove(_) if recovering => {
+                (*order, current.map(|t| t.entity), None)
+            }
             Order::AttackUnit(t) => match find(t) {
                 Some(_) if t != entity => (Order::AttackUnit(t), Some(t), None),
                 _ => (Order::Idle, None, Some(None)),
@@ -248,7 +279,11 @@ fn resolve_orders(
                     .filter(in_weapon_range)
                     .map(|t| t.entity)
                     .or_else(scan)
-                    .or_else(attacked_by);
+                    .or_else(attacked_by)
+                    // Between scans it keeps chasing what it had.
+                    .or_else(|| current.filter(|_| !scanning).map(|t| t.entity))
+                    // With nothing else to do, it answers a call for help.
+                    .or_else(called_by);
                 if chosen.is_none() && reached(goal) {
                     (Order::Idle, None, Some(Some(goal)))
                 } else {
@@ -256,7 +291,10 @@ fn resolve_orders(
                 }
             }
             Order::Idle => match current {
-                Some(t) if mechanics.leash && t.position.distance(home.0) > awareness.leash => {
+                Some(_)
+                    if mechanics.leash
+                        && position.distance(home.0) > awareness.leash + 2.0 * radius.0 =>
+                {
                     // Chased too far: give up and walk back, ignoring enemies, as SC2 units leash.
                     (Order::Move(home.0), None, None)
                 }
@@ -266,8 +304,8 @@ fn resolve_orders(
                         .map(|t| t.entity)
                         .or_else(scan)
                         .or_else(attacked_by)
-                        .or_else(|| current.map(|t| t.entity))
-                        .or_else(called_by);
+                        .or_else(called_by)
+                        .or_else(|| current.map(|t| t.entity));
                     (Order::Idle, chosen, None)
                 }
             },
@@ -279,8 +317,14 @@ fn resolve_orders(
         } else if next_order != Order::Idle || next_target.is_some() {
             settled.set_if_neq(Settled(None));
         }
-        if calls.iter().any(|c| c.victim == entity) {
-            last_call.0 = Some(now);
+        // The unit's calls within the interval, this loop's included.
+        let mine = || calls.iter().filter(|c| c.victim == entity);
+        if !help_calls.0.is_empty() || mine().next().is_some() {
+            let interval = awareness.help_interval_loops;
+            help_calls
+                .0
+                .retain(|(_, at)| now.saturating_sub(*at) < interval);
+            help_calls.0.extend(mine().map(|c| (c.attacker, now)));
         }
         order.set_if_neq(next_order);
         target.set_if_neq(Target(next_target));

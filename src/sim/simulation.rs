@@ -11,6 +11,7 @@ use bevy::prelude::*;
 use super::components::*;
 use bevy_rapier2d::plugin::context::RapierRigidBodySet;
 
+use super::combat::{DamageEvent, DamageLog};
 use super::episode::{ActiveScenario, EpisodeState, EpisodeStatus, SimRng, unit_bundle};
 use super::orders::group_goals_on_map;
 use super::{
@@ -192,6 +193,10 @@ impl Simulation {
             .get_mut::<Order>(unit)
             .ok_or(OrderError::NoSuchUnit(unit))?;
         *current = order;
+        // A new order ends the backswing of the unit's last attack.
+        if let Some(mut backswing) = world.get_mut::<Backswing>(unit) {
+            backswing.set_if_neq(Backswing(None));
+        }
         Ok(())
     }
 
@@ -233,6 +238,13 @@ impl Simulation {
             }
         }
         Ok(())
+    }
+
+    /// The damage events since the last call (or the episode's start), swapped into `into`
+    /// (emptied first): what map triggers on `UnitDamaged` see.
+    pub fn take_damage_events(&mut self, into: &mut Vec<DamageEvent>) {
+        into.clear();
+        std::mem::swap(into, &mut self.world.resource_mut::<DamageLog>().0);
     }
 
     pub fn set_selected(&mut self, unit: Entity, selected: bool) -> Result<(), OrderError> {

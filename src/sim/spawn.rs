@@ -1,16 +1,25 @@
-//! Start positions: one compact random cluster for the player's army on a random side,
-//! and the enemy's as its point reflection through the map centre.
+//! Start positions, in one of two layouts:
+//! - boxes, as the reference maps' `gf_CreateUnits` does it: a coin gives the player one of
+//!   the two spawn boxes, each unit is drawn uniformly over its army's box, the enemy's
+//!   unit i is the point reflection of the player's unit i (mirrored armies), and a unit
+//!   created on top of another is moved to the nearest free spot, as SC2 places units
+//!   created without `c_unitCreateIgnorePlacement`;
+//! - a cluster: one compact random cluster for the player's army on a random side, and the
+//!   enemy's as its point reflection through the map centre (the older scenarios).
 
 use bevy::math::Vec2;
 use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 
-use crate::scenario::{Count, Scenario, SpawnConfig};
+use crate::scenario::{Count, Scenario, SpawnBox, SpawnConfig};
 
 /// Where each army starts this episode.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Layout {
     pub player_on_left: bool,
+    /// The centre of the player's spawn box (of its cluster, in the cluster layout): where
+    /// the reference maps send the enemy.
+    pub player_spawn_centre: Vec2,
     pub player: Vec<Vec2>,
     pub enemy: Vec<Vec2>,
 }
@@ -30,6 +39,117 @@ pub fn layout(scenario: &Scenario, rng: &mut Pcg64Mcg) -> Layout {
     } else {
         draw_count(scenario.enemy.count, rng)
     };
+    match scenario.spawn_boxes() {
+        Some(boxes) => scatter(scenario, boxes, player_count, enemy_count, rng),
+        None => clustered(scenario, player_count, enemy_count, rng),
+    }
+}
+
+/// The boxes layout (see the module's notes).
+fn scatter(
+    scenario: &Scenario,
+    [first, second]: [SpawnBox; 2],
+    player_count: u32,
+    enemy_count: u32,
+    rng: &mut Pcg64Mcg,
+) -> Layout {
+    let (own, other) = if rng.random_bool(0.5) {
+        (first, second)
+    } else {
+        (second, first)
+    };
+    let map = Vec2::new(scenario.map_width, scenario.map_height);
+    let (player_radius, enemy_radius) = (scenario.player.unit.radius, scenario.enemy.unit.radius);
+    let mut placed: Vec<(Vec2, f32)> = Vec::with_capacity((player_count + enemy_count) as usize);
+    let mut player = Vec::with_capacity(player_count as usize);
+    for _ in 0..player_count {
+        let wanted = own.centre() + uniform_offset(own.half_size(), rng);
+        let p = place(&placed, wanted, player_radius, map);
+        placed.push((p, player_radius));
+        player.push(p);
+    }
+    let enemy: Vec<Vec2> = if scenario.mirrored() {
+        // The reflection of where each player unit stands: the placement problem of the
+        // enemy's box is the player's reflected, so its answer is too.
+        let through = own.centre() + other.centre();
+        player.iter().map(|p| through - *p).collect()
+    } else {
+        (0..enemy_count)
+            .map(|_| other.centre() + uniform_offset(other.half_size(), rng))
+            .collect()
+    };
+    let enemy = enemy
+        .into_iter()
+        .map(|wanted| {
+            let p = place(&placed, wanted, enemy_radius, map);
+            placed.push((p, enemy_radius));
+            p
+        })
+        .collect();
+    Layout {
+        player_on_left: own.centre().x < other.centre().x,
+        player_spawn_centre: own.centre(),
+        player,
+        enemy,
+    }
+}
+
+/// Uniform over a box of these half extents, one draw per axis (the maps' `RandomFixed`).
+fn uniform_offset(half: Vec2, rng: &mut Pcg64Mcg) -> Vec2 {
+    Vec2::new(uniform(rng, -half.x, half.x), uniform(rng, -half.y, half.y))
+}
+
+/// Where SC2 puts a unit created at `wanted` among `placed` units (centre, radius): there,
+/// if that spot is free and on the map; otherwise the nearest free spot, searched on rings
+/// a quarter radius apart, each ring from the side facing away from the nearest unit in
+/// the way. Touching is free; overlapping is not.
+pub fn place(placed: &[(Vec2, f32)], wanted: Vec2, radius: f32, map: Vec2) -> Vec2 {
+    let lo = Vec2::splat(radius);
+    let hi = (map - radius).max(lo);
+    let wanted = wanted.clamp(lo, hi);
+    let free = |c: Vec2| {
+        placed
+            .iter()
+            .all(|(q, r)| c.distance_squared(*q) >= (radius + r) * (radius + r))
+    };
+    if free(wanted) {
+        return wanted;
+    }
+    let in_the_way = placed
+        .iter()
+        .min_by(|(a, ra), (b, rb)| (a.distance(wanted) - ra).total_cmp(&(b.distance(wanted) - rb)))
+        .map(|(q, _)| *q)
+        .expect("a spot is taken, so something is placed");
+    let away = (wanted - in_the_way).to_angle();
+    let step = radius / 4.0;
+    let reach = map.length();
+    let mut ring = 1;
+    while ring as f32 * step <= reach {
+        let distance = ring as f32 * step;
+        let spots = ((std::f32::consts::TAU * distance / step).ceil() as i32).max(8);
+        let turn = std::f32::consts::TAU / spots as f32;
+        // Nearest the way out first: 0, +1, -1, +2, -2, ... steps around the ring.
+        for k in 0..spots {
+            let step_round = if k % 2 == 0 { k / 2 } else { -(k + 1) / 2 };
+            let c = wanted + Vec2::from_angle(away + step_round as f32 * turn) * distance;
+            if c.cmpge(lo).all() && c.cmple(hi).all() && free(c) {
+                return c;
+            }
+        }
+        ring += 1;
+    }
+    // Validation leaves room on the map for every unit; a spot the rings missed is not
+    // worth failing an episode over: physics pushes the pair apart.
+    wanted
+}
+
+/// The cluster layout (see the module's notes).
+fn clustered(
+    scenario: &Scenario,
+    player_count: u32,
+    enemy_count: u32,
+    rng: &mut Pcg64Mcg,
+) -> Layout {
     let player_on_left = rng.random_bool(0.5);
     let spawn = scenario.spawn;
     let (w, h) = (scenario.map_width, scenario.map_height);
@@ -72,6 +192,7 @@ pub fn layout(scenario: &Scenario, rng: &mut Pcg64Mcg) -> Layout {
     };
     Layout {
         player_on_left,
+        player_spawn_centre: centre,
         player,
         enemy,
     }

@@ -19,7 +19,7 @@ pub fn empty_field(scenario_name: &str, seed: u64) -> Simulation {
 
 /// [`empty_field`] of a scenario built by the test (e.g. with a mechanic switched off).
 pub fn empty_field_of(mut s: Scenario, seed: u64) -> Simulation {
-    s.time_limit_s = 600.0;
+    s.time_limit = 20_000;
     let mut sim = Simulation::with_options(
         s,
         seed,
