@@ -20,9 +20,10 @@ use crate::sim::Outcome;
 use crate::stable_hash::fnv1a;
 
 /// Version 4: the reference maps' game (spawn boxes, opening order, game-time limits, the
-/// camera offset, the within-loop attack order, damage points). Version 3: state and scenario hashes are FNV-1a of defined bytes (version 2's state
-/// hash was `DefaultHasher`'s, its scenario hash of the `Debug` text). Version 2: episodes
-/// start in a new physics world and ties go by spawn order.
+/// camera offset, the within-loop attack order, damage points, backswing, scan slots).
+/// Version 3: state and scenario hashes are FNV-1a of defined bytes (version 2's state hash
+/// was `DefaultHasher`'s, its scenario hash of the `Debug` text). Version 2: episodes start
+/// in a new physics world and ties go by spawn order.
 pub const FORMAT: &str = "skirmish-recording/4";
 
 /// A hash of everything that decides how a scenario plays (map, armies with their full unit

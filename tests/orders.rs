@@ -259,8 +259,10 @@ fn a_chase_ends_at_the_leash_and_the_unit_walks_back() {
         let marine = unit("Marine");
         let home = Vec2::new(1.5, 8.0);
         let guard = sim.spawn_unit(&marine, Side::Player, home);
+        // A bait a little faster than the guard: never 22 ahead (where a chase drops) before
+        // the guard has run its leash.
         let mut bait = marine.clone();
-        bait.speed = 6.0;
+        bait.speed = 3.5;
         bait.hp = 1e5;
         bait.weapon.damage = 0.0;
         let bait = sim.spawn_unit(&bait, Side::Enemy, Vec2::new(6.0, 8.0));
@@ -296,6 +298,42 @@ fn a_chase_ends_at_the_leash_and_the_unit_walks_back() {
             assert!(g.position.distance(home) > 30.0);
         }
     }
+}
+
+#[test]
+fn a_slower_chaser_drops_its_target_once_22_apart() {
+    let mechanics = Mechanics::default().without(Mechanic::Leash);
+    let mut long = scenario("8m").with_mechanics(mechanics);
+    long.map_width = 60.0;
+    let mut sim = empty_field_of(long, 5);
+    let home = Vec2::new(1.5, 8.0);
+    let guard = sim.spawn_unit(&unit("Marine"), Side::Player, home);
+    let mut bait = unit("Marine");
+    bait.speed = 6.0;
+    bait.hp = 1e5;
+    bait.weapon.damage = 0.0;
+    let bait = sim.spawn_unit(&bait, Side::Enemy, Vec2::new(6.0, 8.0));
+    step(&mut sim);
+    assert_eq!(get(&mut sim, guard).target, Some(bait));
+    sim.order(bait, Order::Move(Vec2::new(58.5, 8.0))).unwrap();
+    let mut apart_at_drop = None;
+    for _ in 0..300 {
+        let apart = get(&mut sim, guard)
+            .position
+            .distance(get(&mut sim, bait).position);
+        step(&mut sim);
+        if apart_at_drop.is_none() && get(&mut sim, guard).target.is_none() {
+            apart_at_drop = Some(apart);
+        }
+    }
+    // Dropped on a scan (every 8 loops, in which the bait gains 1.0) once beyond 22.
+    let apart = apart_at_drop.expect("the chase was dropped");
+    assert!(
+        (CHASE_DROP..CHASE_DROP + 1.1).contains(&apart),
+        "dropped {apart} apart"
+    );
+    // Then it walks back to where it acquired the bait.
+    assert!(get(&mut sim, guard).position.distance(home) < 0.5);
 }
 
 #[test]
@@ -446,6 +484,11 @@ fn an_attack_moving_unit_with_nothing_to_fight_answers_a_call() {
         (w.order, w.target),
         (Order::AttackMove(Vec2::new(1.0, 15.0)), Some(attacker))
     );
+    // It keeps the chase through its next scans, though the attacker is beyond scan range.
+    for _ in 0..20 {
+        step(&mut sim);
+    }
+    assert_eq!(get(&mut sim, walker).target, Some(attacker));
 }
 
 #[test]

@@ -44,8 +44,8 @@ pub struct Mechanics {
     /// Idle and attack-moving units notice enemies at their scan range; off: only once
     /// an enemy is within weapon range.
     pub scan_range: bool,
-    /// Idle allies near a unit that was hit go after the attacker; off: only the victim
-    /// responds.
+    /// Idle allies (and attack-moving ones with nothing to fight) near a unit that was hit
+    /// go after the attacker; off: only the victim responds.
     pub call_for_help: bool,
     /// An idle unit gives up a chase beyond its leash and walks back; off: it chases on.
     pub leash: bool,
@@ -137,6 +137,13 @@ impl Mechanics {
 pub struct Army {
     pub unit: UnitType,
     pub count: Count,
+}
+
+impl Army {
+    /// The same type and count rule as `other`: mirrored armies.
+    pub fn mirrors(&self, other: &Army) -> bool {
+        self.unit.name == other.unit.name && self.count == other.count
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -290,6 +297,6 @@ impl Scenario {
     /// Whether the enemy army is the player's mirrored (same type and count rule):
     /// then one count is drawn per episode and positions are point-reflected.
     pub fn mirrored(&self) -> bool {
-        self.player.unit.name == self.enemy.unit.name && self.player.count == self.enemy.count
+        self.player.mirrors(&self.enemy)
     }
 }

@@ -356,9 +356,8 @@ impl ScenarioFile {
         }
         let enemy = armies.pop().expect("two armies");
         let player = armies.pop().expect("two armies");
-        let mirrored = player.unit.name == enemy.unit.name && player.count == enemy.count;
         if let (Some([a, b]), Some(list)) = (spawn.boxes, &self.spawn.boxes)
-            && mirrored
+            && player.mirrors(&enemy)
             && (a.half_size() - b.half_size()).abs().max_element() > 1e-4
         {
             return Err(source.error(

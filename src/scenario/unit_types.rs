@@ -90,13 +90,14 @@ pub struct UnitType {
     pub speed: f32,
     /// SC2's minimum scan range: the scan range is never less (see [`UnitType::scan_range`]).
     pub min_scan_range: f32,
-    /// Idle allies within this edge distance of a unit that was hit go after the
-    /// attacker ("call for help").
+    /// Idle allies (and attack-moving ones with nothing to fight) within this edge distance
+    /// of a unit that was hit go after the attacker ("call for help").
     pub help_radius: f32,
-    /// A unit that was hit calls for help at most once per this many game loops.
+    /// A unit that was hit calls for help against one attacker at most once per this many
+    /// game loops.
     pub help_interval_loops: u32,
-    /// An idle unit gives up a chase once its target is this far from where the unit
-    /// acquired it, and walks back there.
+    /// An idle unit gives up a chase once it is this far, plus its own diameter, from where
+    /// it acquired its target, and walks back there.
     pub leash: f32,
     pub health_regen_per_s: f32,
     pub shield_regen_per_s: f32,

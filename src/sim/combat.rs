@@ -117,9 +117,9 @@ type VictimQuery<'a> = (
 /// The weapons phase. Each weapon's event of the loop (an attack starting, or reaching its
 /// damage point) is collected, then they resolve one at a time in a seeded random order, as
 /// SC2 updates units in a random order within a game loop: a unit killed earlier in the loop
-/// does nothing, no attack starts at a unit with no health left, and an instant-hit weapon
-/// deals nothing to one. Missiles (weapons that are not instant-hit) launched this loop land
-/// together at its end. An attack deals nothing when its attacker aims elsewhere by its
+/// does nothing, and no attack starts or strikes at a unit with no health left. An
+/// instant-hit weapon's damage lands as it strikes; missiles (weapons that are not
+/// instant-hit) launched this loop land together at its end, so they can overkill. An attack deals nothing when its attacker aims elsewhere by its
 /// damage point (ordered away, or retargeted). An attack that strikes leaves its attacker
 /// in its backswing. With `loop_order` off, every event is decided from the state at the
 /// start of the phase and all damage lands at its end; with `damage_point` off, damage
@@ -215,13 +215,15 @@ fn fire_weapons(
             continue;
         };
         let weapon = *weapon;
+        // No weapon fires at a unit with no health left (SC2's target filters exclude the
+        // dead): the attack is lost, with nothing to recover from.
+        if !alive(&victims, victim) {
+            continue;
+        }
         if !mechanics.loop_order || !weapon.instant_hit {
             in_flight.push((attacker, victim, weapon));
-        } else if alive(&victims, victim) {
-            land(&mut victims, &mut logs, now, (attacker, victim, weapon));
         } else {
-            // Held fire: no attack to recover from.
-            continue;
+            land(&mut victims, &mut logs, now, (attacker, victim, weapon));
         }
         if mechanics.backswing {
             backswing.0 = Some(now + weapon.backswing_loops);

@@ -34,7 +34,9 @@ pub use episode::{ActiveScenario, EpisodePlugin, EpisodeState, EpisodeStatus, Si
 pub use idle::{IdleReport, play_idle};
 pub use movement::MovementPlugin;
 pub use opponent::BuiltInOpponentPlugin;
-pub use orders::{ARRIVAL_SLACK, FORMATION_BOX, OrdersPlugin, group_goals, group_goals_on_map};
+pub use orders::{
+    ARRIVAL_SLACK, CHASE_DROP, FORMATION_BOX, OrdersPlugin, group_goals, group_goals_on_map,
+};
 pub use outcome::{Outcome, OutcomeCounts};
 pub use physics::{PhysicsPlugin, edge_distance};
 pub use regeneration::RegenerationPlugin;

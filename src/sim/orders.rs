@@ -13,9 +13,10 @@
 //!   AceAtDev/rts-cc2, `docs/native-feel-fit.md`, `docs/native-autonomous-observations.md`.)
 //! - Move: goes to the point ignoring enemies and damage; idle on arrival.
 //! - AttackMove: engages enemies met on the way (those that can fight back first, then the
-//!   nearest; keeps a target while it stays in weapon range, and between scans; answers
-//!   its own attacker, and with nothing else to fight a call for help; no leash); idle on
-//!   arrival.
+//!   nearest; a scan may switch it to a better target in scan range; answers its own
+//!   attacker, and with nothing else to fight a call for help; no leash); idle on arrival.
+//! - A chaser, idle or attack-moving, drops its target once a scan finds it more than
+//!   [`CHASE_DROP`] away (centre to centre).
 //! - After its damage, a unit in Idle or AttackMove stays in its attack for the weapon's
 //!   backswing ([`Backswing`]): no new target, no leaving; it searches as it ends.
 //! - AttackUnit: that unit and nothing else, friend or foe, until it dies; then idle.
@@ -49,6 +50,10 @@ pub const ARRIVAL_SLACK: f32 = 0.1;
 pub fn arrived(position: Vec2, radius: f32, goal: Vec2) -> bool {
     position.distance(goal) <= radius + ARRIVAL_SLACK
 }
+
+/// A chaser drops its target once their centres are farther apart than this, on its scan
+/// slot (measured on an SC2 4.10 client for idle and attack-moving chasers).
+pub const CHASE_DROP: f32 = 22.0;
 
 /// SC2's "magic box": a group whose circles fit in a box this wide and high keeps its
 /// formation when sent to a point outside the box.
@@ -119,7 +124,7 @@ struct OrdersUnit {
     weapon: &'static Weapon,
     awareness: &'static Awareness,
     scan_phase: &'static ScanPhase,
-    backswing: &'static Backswing,
+    backswing: &'static mut Backswing,
     order: &'static mut Order,
     target: &'static mut Target,
     home: &'static mut Home,
@@ -190,7 +195,7 @@ fn resolve_orders(
         weapon,
         awareness,
         scan_phase,
-        backswing,
+        mut backswing,
         mut order,
         mut target,
         mut home,
@@ -211,9 +216,14 @@ fn resolve_orders(
         // Still in its last attack: nothing changes of its own accord (a new order given
         // through the simulation ends the backswing); once out of it, it searches at once.
         let recovering = backswing.0.is_some_and(|end| now < end);
-        let scanning = !mechanics.scan_slots
-            || (now + scan_phase.0).is_multiple_of(SCAN_PERIOD)
-            || backswing.0 == Some(now);
+        let recovered = backswing.0.is_some_and(|end| now >= end);
+        if recovered {
+            backswing.0 = None;
+        }
+        let scanning =
+            !mechanics.scan_slots || (now + scan_phase.0).is_multiple_of(SCAN_PERIOD) || recovered;
+        // What it chases: its target, unless a scan finds it beyond the drop distance.
+        let pursued = current.filter(|t| !(scanning && t.position.distance(position) > CHASE_DROP));
         // Best enemy within scan range: those that can fight back first, then the nearest
         // (ties: spawn order); only on the unit's scan slot.
         let scan = || {
@@ -275,13 +285,12 @@ fn resolve_orders(
                 }
             }
             Order::AttackMove(goal) => {
-                let chosen = current
+                let chosen = pursued
                     .filter(in_weapon_range)
                     .map(|t| t.entity)
                     .or_else(scan)
                     .or_else(attacked_by)
-                    // Between scans it keeps chasing what it had.
-                    .or_else(|| current.filter(|_| !scanning).map(|t| t.entity))
+                    .or_else(|| pursued.map(|t| t.entity))
                     // With nothing else to do, it answers a call for help.
                     .or_else(called_by);
                 if chosen.is_none() && reached(goal) {
@@ -299,13 +308,13 @@ fn resolve_orders(
                     (Order::Move(home.0), None, None)
                 }
                 _ => {
-                    let chosen = current
+                    let chosen = pursued
                         .filter(|t| t.armed && in_weapon_range(t))
                         .map(|t| t.entity)
                         .or_else(scan)
                         .or_else(attacked_by)
                         .or_else(called_by)
-                        .or_else(|| current.map(|t| t.entity));
+                        .or_else(|| pursued.map(|t| t.entity));
                     (Order::Idle, chosen, None)
                 }
             },
