@@ -183,23 +183,49 @@ fn preselect_variants_start_with_the_army_selected() {
     }
 }
 
+/// Two units of `kind` attacking one enemy of the same kind at `target_at`, hurt by
+/// `wound` (a closure on its health and shields), on `field`; the damage events the target
+/// took in the first `loops` game loops (it fires back: its own are left out).
+fn two_on_one(
+    field: &str,
+    seed: u64,
+    kind: &str,
+    target_at: Vec2,
+    wound: impl Fn(&mut Health, &mut Shields),
+    loops: u32,
+) -> Vec<DamageEvent> {
+    let mut sim = empty_field(field, seed);
+    let kind = unit(kind);
+    let shooters =
+        [Vec2::new(8.0, 7.0), Vec2::new(8.0, 9.0)].map(|p| sim.spawn_unit(&kind, Side::Player, p));
+    let target = sim.spawn_unit(&kind, Side::Enemy, target_at);
+    sim.spawn_unit(&kind, Side::Enemy, Vec2::new(21.0, 15.0));
+    let mut health = *sim.world().get::<Health>(target).unwrap();
+    let mut shields = *sim.world().get::<Shields>(target).unwrap();
+    wound(&mut health, &mut shields);
+    sim.world_mut().entity_mut(target).insert((health, shields));
+    for shooter in shooters {
+        sim.order(shooter, Order::AttackUnit(target)).unwrap();
+    }
+    run(&mut sim, loops);
+    let mut events = Vec::new();
+    sim.take_damage_events(&mut events);
+    events.retain(|e| e.victim_side == Side::Enemy);
+    events
+}
+
 #[test]
 fn a_marine_does_not_fire_at_a_target_killed_earlier_in_the_loop() {
     for seed in 0..20 {
-        let mut sim = empty_field("8m", seed);
-        let shooters = [Vec2::new(8.0, 7.0), Vec2::new(8.0, 9.0)]
-            .map(|p| sim.spawn_unit(&unit("Marine"), Side::Player, p));
-        let target = sim.spawn_unit(&unit("Marine"), Side::Enemy, Vec2::new(12.0, 8.0));
-        sim.spawn_unit(&unit("Marine"), Side::Enemy, Vec2::new(21.0, 15.0));
-        sim.world_mut().get_mut::<Health>(target).unwrap().current = 5.0;
-        for shooter in shooters {
-            sim.order(shooter, Order::AttackUnit(target)).unwrap();
-        }
         // Both attacks start in loop 0 and strike in loop 1: one kills, the other holds fire.
-        run(&mut sim, 2);
-        let mut events = Vec::new();
-        sim.take_damage_events(&mut events);
-        events.retain(|e| e.victim_side == Side::Enemy); // it fired back
+        let events = two_on_one(
+            "8m",
+            seed,
+            "Marine",
+            Vec2::new(12.0, 8.0),
+            |h, _| h.current = 5.0,
+            2,
+        );
         assert_eq!(events.len(), 1, "seed {seed}: {events:?}");
         assert_eq!((events[0].life_before, events[0].life_after), (5.0, 0.0));
     }
@@ -240,21 +266,11 @@ fn an_attack_ordered_away_before_its_damage_point_deals_nothing() {
 fn missiles_launched_in_one_loop_all_land() {
     // Two Stalkers fire at a Stalker one volley from death: both missiles land (overkill).
     for seed in 0..10 {
-        let mut sim = empty_field("8s", seed);
-        let stalker = unit("Stalker");
-        let shooters = [Vec2::new(8.0, 7.0), Vec2::new(8.0, 9.0)]
-            .map(|p| sim.spawn_unit(&stalker, Side::Player, p));
-        let target = sim.spawn_unit(&stalker, Side::Enemy, Vec2::new(13.0, 8.0));
-        sim.spawn_unit(&stalker, Side::Enemy, Vec2::new(21.0, 15.0));
-        sim.world_mut().get_mut::<Shields>(target).unwrap().current = 0.0;
-        sim.world_mut().get_mut::<Health>(target).unwrap().current = 10.0;
-        for shooter in shooters {
-            sim.order(shooter, Order::AttackUnit(target)).unwrap();
-        }
-        run(&mut sim, 4);
-        let mut events = Vec::new();
-        sim.take_damage_events(&mut events);
-        events.retain(|e| e.victim_side == Side::Enemy);
+        let wound = |h: &mut Health, s: &mut Shields| {
+            s.current = 0.0;
+            h.current = 10.0;
+        };
+        let events = two_on_one("8s", seed, "Stalker", Vec2::new(13.0, 8.0), wound, 4);
         assert_eq!(events.len(), 2, "seed {seed}: {events:?}");
     }
 }
