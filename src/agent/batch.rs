@@ -3,6 +3,7 @@
 use burn::tensor::{Device, Int, Tensor, TensorData};
 
 use super::action::{COMPONENTS, used_components};
+use super::config::NetworkConfig;
 use crate::env::{Observation, SparseState};
 use crate::scenario::FeatureConfig;
 
@@ -12,28 +13,43 @@ pub struct InputSpec {
     pub features: FeatureConfig,
     pub channels: usize,
     pub size: usize,
+    /// The network reads its input cut into patch x patch patches, space to depth
+    /// (`env::patch_position`): its first block's patch size, 1 for none.
+    pub patch: usize,
 }
 
 impl InputSpec {
+    /// The input of `network` on scenarios observed with `features`.
+    pub fn new(features: FeatureConfig, network: &NetworkConfig) -> Self {
+        Self {
+            channels: crate::env::channels(&features),
+            features,
+            size: network.screen_size as usize,
+            patch: network.patch(),
+        }
+    }
+
     /// An observation in the form the network takes and replay memory keeps.
     pub(crate) fn state(&self, observation: &Observation) -> SparseState {
         SparseState::from_compact(&observation.compact(&self.features))
     }
 }
 
-/// Feature tensors of sparse states, `[B, C, S, S]`.
+/// Feature tensors of sparse states, `[B, C, S, S]`; cut into patches,
+/// `[B, C f f, S/f, S/f]`.
 pub(crate) fn state_batch<'a>(
     states: impl ExactSizeIterator<Item = &'a SparseState>,
     input: &InputSpec,
     device: &Device,
 ) -> Tensor<4> {
-    let (batch, channels, size) = (states.len(), input.channels, input.size);
+    let (batch, channels, size, f) = (states.len(), input.channels, input.size, input.patch);
     let slot = channels * size * size;
     let mut data = vec![0.0f32; batch * slot];
     for (i, s) in states.enumerate() {
-        s.write_tensor(&input.features, &mut data[i * slot..(i + 1) * slot]);
+        s.write_tensor(&input.features, f, &mut data[i * slot..(i + 1) * slot]);
     }
-    Tensor::from_data(TensorData::new(data, [batch, channels, size, size]), device)
+    let shape = [batch, channels * f * f, size / f, size / f];
+    Tensor::from_data(TensorData::new(data, shape), device)
 }
 
 /// `[B, 1]` integer indices.

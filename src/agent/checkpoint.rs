@@ -207,6 +207,7 @@ impl Trainer {
             envs_made: state.envs_made,
             metrics: Some(metrics),
             recent_scores: state.recent_scores.into(),
+            times: Default::default(),
             validations: state.validations,
             best,
             _lock: Some(lock),

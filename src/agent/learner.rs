@@ -5,7 +5,7 @@ use burn::module::Module;
 use burn::nn::loss::HuberLossConfig;
 use burn::optim::decay::WeightDecayConfig;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord};
-use burn::tensor::{Bytes, Device, Int, Tensor};
+use burn::tensor::{Bytes, Device, Tensor};
 
 use super::action::{COMPONENTS, FUNCTION, SCREEN, SCREEN2};
 use super::batch::InputSpec;
@@ -14,6 +14,7 @@ use super::config::{LearningConfig, LossFormula, ScreenHeads};
 use super::greedy::{Greedy, GreedyRule, first_of_ties};
 use super::network::{QNetwork, QValues};
 use super::replay::Transition;
+use super::timing::StepTimes;
 
 /// The per-transition inputs of the loss, on the device. Masks are 1.0 / 0.0.
 struct LossInputs {
@@ -87,12 +88,18 @@ fn component_loss(
     (loss, priority)
 }
 
-/// `[B, COMPONENTS]`: each component's Q at the given per-component output indices.
-fn gather_components(q: &QValues, indices: [Tensor<2, Int>; COMPONENTS]) -> Tensor<2> {
+/// `[B, COMPONENTS]`: each component's Q at the given per-component output indices
+/// (`ComponentAction::output_index`).
+fn gather_components(q: &QValues, indices: [Vec<usize>; COMPONENTS], device: &Device) -> Tensor<2> {
     let columns = indices
         .into_iter()
         .enumerate()
-        .map(|(d, index)| q.components[d].clone().gather(1, index))
+        .map(|(d, index)| {
+            let positions = index.into_iter().map(|i| q.position(d, i));
+            q.components[d]
+                .clone()
+                .gather(1, index_column(positions, device))
+        })
         .collect();
     Tensor::cat(columns, 1)
 }
@@ -190,69 +197,86 @@ impl Learner {
         }
     }
 
-    /// One gradient step on `batch` with importance weights `weights`.
-    pub fn learn(&mut self, batch: &[&Transition], weights: &[f32]) -> BatchResult {
+    /// One gradient step on `batch` with importance weights `weights`; each part's wall
+    /// time is added to `times`.
+    pub fn learn(
+        &mut self,
+        batch: &[&Transition],
+        weights: &[f32],
+        times: &mut StepTimes,
+    ) -> BatchResult {
         let device = self.device.clone();
         let plain = device.clone().inner();
         let rule = self.rule();
+        let (next_states, states) = StepTimes::time(&mut times.inputs, || {
+            (
+                state_batch(batch.iter().map(|t| &*t.next_state), &self.input, &plain),
+                state_batch(batch.iter().map(|t| &*t.state), &self.input, &device),
+            )
+        });
 
         // a' in s' by the greedy rule (chosen by the online network in double DQN, by the
         // target in plain DQN; valued by the target): q'_d and m'_d.
-        let next_states = state_batch(batch.iter().map(|t| &*t.next_state), &self.input, &plain);
-        let evaluator = self.target.forward(next_states.clone()).rows();
-        let chooser = if self.config.double_dqn {
-            self.online.valid().forward(next_states).rows()
-        } else {
-            evaluator.clone()
-        };
-        let next: Vec<Greedy> = batch
-            .iter()
-            .enumerate()
-            .map(|(i, t)| {
-                rule.choose(
-                    &chooser[i],
-                    &evaluator[i],
-                    t.next_available,
-                    first_of_ties(),
-                )
-            })
-            .collect();
+        let next: Vec<Greedy> = StepTimes::time(&mut times.targets, || {
+            let evaluator = self.target.forward(next_states.clone()).rows();
+            let chooser = if self.config.double_dqn {
+                self.online.valid().forward(next_states).rows()
+            } else {
+                evaluator.clone()
+            };
+            batch
+                .iter()
+                .enumerate()
+                .map(|(i, t)| {
+                    rule.choose(
+                        &chooser[i],
+                        &evaluator[i],
+                        t.next_available,
+                        first_of_ties(),
+                    )
+                })
+                .collect()
+        });
 
         // Q_d(s, a_d) of the online network and m_d.
-        let states = state_batch(batch.iter().map(|t| &*t.state), &self.input, &device);
-        let q = self.online.forward(states);
-        let taken = [FUNCTION, SCREEN, SCREEN2].map(|d| {
-            let indices = batch
-                .iter()
-                .map(|t| t.action.output_index(d, rule.heads, rule.pixels));
-            index_column(indices, &device)
+        let (loss, td) = StepTimes::time(&mut times.forward, || {
+            let q = self.online.forward(states);
+            let taken = [FUNCTION, SCREEN, SCREEN2].map(|d| {
+                batch
+                    .iter()
+                    .map(|t| t.action.output_index(d, rule.heads, rule.pixels))
+                    .collect()
+            });
+            let inputs = LossInputs {
+                taken_q: gather_components(&q, taken, &device),
+                next_q: rows(next.iter().map(|g| g.values), &device),
+                taken_mask: rows(
+                    batch.iter().map(|t| component_mask(t.action.function)),
+                    &device,
+                ),
+                next_mask: rows(
+                    next.iter().map(|g| component_mask(g.action.function)),
+                    &device,
+                ),
+                reward: vector(batch.iter().map(|t| t.reward), &device),
+                terminal: vector(batch.iter().map(|t| f32::from(t.terminal)), &device),
+                weight: vector(weights.iter().copied(), &device),
+            };
+            let discount = self.config.discount.powi(self.config.n_step as i32);
+            component_loss(self.config.loss, inputs, discount, self.config.huber_delta)
         });
-        let inputs = LossInputs {
-            taken_q: gather_components(&q, taken),
-            next_q: rows(next.iter().map(|g| g.values), &device),
-            taken_mask: rows(
-                batch.iter().map(|t| component_mask(t.action.function)),
-                &device,
-            ),
-            next_mask: rows(
-                next.iter().map(|g| component_mask(g.action.function)),
-                &device,
-            ),
-            reward: vector(batch.iter().map(|t| t.reward), &device),
-            terminal: vector(batch.iter().map(|t| f32::from(t.terminal)), &device),
-            weight: vector(weights.iter().copied(), &device),
-        };
-        let discount = self.config.discount.powi(self.config.n_step as i32);
-        let (loss, td) =
-            component_loss(self.config.loss, inputs, discount, self.config.huber_delta);
-        let grads = GradientsParams::from_grads(loss.backward(), &self.online);
-        // Modules are handles to shared tensors: the clone is cheap.
-        self.online = self
-            .optimizer
-            .step(self.config.learning_rate, self.online.clone(), grads);
-        if let Some(averaged) = self.averaged.take() {
-            self.averaged = Some(averaged.averaged_toward(&self.online, self.config.ema_decay));
-        }
+        let grads = StepTimes::time(&mut times.backward, || {
+            GradientsParams::from_grads(loss.backward(), &self.online)
+        });
+        StepTimes::time(&mut times.optimiser, || {
+            // Modules are handles to shared tensors: the clone is cheap.
+            self.online =
+                self.optimizer
+                    .step(self.config.learning_rate, self.online.clone(), grads);
+            if let Some(averaged) = self.averaged.take() {
+                self.averaged = Some(averaged.averaged_toward(&self.online, self.config.ema_decay));
+            }
+        });
         BatchResult {
             loss: loss.into_scalar::<f32>(),
             td: td.into_data().try_to_vec::<f32>().expect("f32 priorities"),

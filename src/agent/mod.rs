@@ -3,7 +3,7 @@
 //! [`train`] first: it opens with the algorithm and names the function of each step.
 //!
 //! - [`action`]: action components, masks, screen heads.
-//! - [`network`]: the Q network.
+//! - [`network`]: the Q network; [`conv_kernel`]: its convolutions on the CPU.
 //! - [`greedy`]: the greedy action, one rule for acting and for the target.
 //! - [`batch`]: tensors from states and transitions.
 //! - [`learner`]: targets, the three loss formulas, the optimizer step.
@@ -11,6 +11,7 @@
 //! - [`policy`]: epsilon-greedy acting; the trained policy as a `Player`.
 //! - [`metrics`]: what `metrics.csv` records per episode, diagnostics included.
 //! - [`config`]: the training configuration, its presets and TOML overrides.
+//! - [`timing`]: where a training step's time goes.
 //! - [`learners`]: independent learners side by side, the best-validated delivered.
 //! - [`train`]: the training loop, with `options` (what a run is given), `lane` (an
 //!   environment's episode in flight), `checkpoint` (saving, restoring, [`resume()`]) and
@@ -21,6 +22,7 @@ pub mod action;
 pub mod batch;
 mod checkpoint;
 pub mod config;
+pub mod conv_kernel;
 pub mod device;
 mod evaluation;
 pub mod greedy;
@@ -36,6 +38,7 @@ pub mod resume;
 pub mod run;
 #[cfg(test)]
 mod test_support;
+pub mod timing;
 pub mod train;
 
 pub use checkpoint::{Resumed, resume};

@@ -10,8 +10,9 @@ use burn::tensor::{Device, Tensor};
 
 use super::action::{COMPONENTS, FUNCTION, screen_head_count};
 use super::config::NetworkConfig;
+use super::conv_kernel::conv_same;
 use super::greedy::QRow;
-use crate::env::FunctionId;
+use crate::env::{FunctionId, patch_position};
 
 /// Convolution, ReLU, batch norm (the order the reference network uses).
 #[derive(Module, Debug)]
@@ -21,18 +22,51 @@ pub struct ConvUnit {
 }
 
 impl ConvUnit {
-    fn new(inputs: usize, filters: usize, kernel: usize, device: &Device) -> Self {
+    /// `stride` > 1: a patchifying unit, whose kernel is its stride.
+    fn new(inputs: usize, filters: usize, kernel: usize, stride: usize, device: &Device) -> Self {
+        let padding = match stride {
+            1 => PaddingConfig2d::Same,
+            _ => PaddingConfig2d::Valid,
+        };
         Self {
             conv: Conv2dConfig::new([inputs, filters], [kernel, kernel])
-                .with_padding(PaddingConfig2d::Same)
+                .with_stride([stride, stride])
+                .with_padding(padding)
                 .init(device),
             norm: BatchNormConfig::new(filters).init(device),
         }
     }
 
     fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        self.norm.forward(relu(self.conv.forward(x)))
+        self.norm.forward(convolve(&self.conv, x, true))
     }
+}
+
+/// `conv` applied to `x`, through a ReLU when `apply_relu`. A convolution whose kernel is its stride (every 1x1 one, and a
+/// patchifying first block, whose input arrives cut into patches: `InputSpec::patch`) is
+/// one matrix product per image, [F, C k k] weights times [C k k, pixels] inputs: on burn
+/// Flex several times faster than its convolution, whose backward builds per-pixel
+/// buffers, with the same parameters and the same sums.
+fn convolve(conv: &Conv2d, x: Tensor<4>, apply_relu: bool) -> Tensor<4> {
+    let pointwise = conv.stride == conv.kernel_size
+        && conv.dilation == [1, 1]
+        && conv.groups == 1
+        && (conv.padding == PaddingConfig2d::Valid || conv.kernel_size == [1, 1]);
+    if !pointwise {
+        return conv_same(conv, x, apply_relu);
+    }
+    let [batch, inputs, height, width] = x.dims();
+    let weight = conv.weight.val();
+    let [filters, ..] = weight.dims();
+    let mut y =
+        weight
+            .reshape([1, filters, inputs])
+            .matmul(x.reshape([batch, inputs, height * width]));
+    if let Some(bias) = &conv.bias {
+        y = y + bias.val().reshape([1, filters, 1]);
+    }
+    let y = y.reshape([batch, filters, height, width]);
+    if apply_relu { relu(y) } else { y }
 }
 
 /// Parallel convolutions of different kernel sizes over the same input, concatenated.
@@ -84,36 +118,93 @@ impl DenseBranch {
 }
 
 /// A 3x3 convolution unit, then a 1x1 convolution to one advantage per pixel and head.
+/// Over a trunk that shrank the picture f-fold, the 1x1 convolution gives each coarse
+/// pixel the f x f screen pixels it covers (a sub-pixel convolution, Shi et al. 2016),
+/// and a 1x1 convolution of the input layers adds what each screen pixel itself holds:
+/// a unit there or not, whose, how hurt. So a click can single out one Marine while
+/// every convolution but one 1x1 runs at the coarse size. The advantages then come in
+/// the input's patch order (`QValues::patch`), which costs no reordering here.
 #[derive(Module, Debug)]
 pub struct ScreenBranch {
     unit: ConvUnit,
     output: Conv2d,
+    /// `None` when the trunk keeps the screen's size.
+    input_skip: Option<Conv2d>,
 }
 
 impl ScreenBranch {
-    fn new(inputs: usize, filters: usize, heads: usize, device: &Device) -> Self {
+    fn new(
+        inputs: usize,
+        channels: usize,
+        config: &NetworkConfig,
+        heads: usize,
+        device: &Device,
+    ) -> Self {
+        let (filters, f) = (config.screen_filters, config.patch());
         Self {
-            unit: ConvUnit::new(inputs, filters, 3, device),
-            output: Conv2dConfig::new([filters, heads], [1, 1]).init(device),
+            unit: ConvUnit::new(inputs, filters, 3, 1, device),
+            output: Conv2dConfig::new([filters, heads * f * f], [1, 1]).init(device),
+            input_skip: (f > 1).then(|| Conv2dConfig::new([channels, heads], [1, 1]).init(device)),
         }
     }
 
-    /// `[batch, heads, S*S]`
-    fn forward(&self, x: Tensor<4>) -> Tensor<3> {
-        self.output.forward(self.unit.forward(x)).flatten(2, 3)
+    /// `trunk`: `[batch, filters, S/f, S/f]`; `input`: `[batch, channels f f, S/f, S/f]`.
+    /// `[batch, heads, S*S]`, pixels in patch order.
+    fn forward(&self, trunk: Tensor<4>, input: &Tensor<4>) -> Tensor<3> {
+        let coarse = convolve(&self.output, self.unit.forward(trunk), false);
+        let Some(skip) = &self.input_skip else {
+            return coarse.flatten(2, 3);
+        };
+        let [batch, outputs, size, _] = coarse.dims();
+        let pixels = outputs * size * size;
+        let [heads, channels, ..] = skip.weight.dims();
+        // Coarse channel (h, dy, dx) at coarse pixel p is head h at patch position
+        // (dy, dx, p), and so is input channel (c, dy, dx): both are already in order.
+        let coarse = coarse.reshape([batch, heads, pixels / heads]);
+        let per_pixel = input.clone().reshape([batch, channels, pixels / heads]);
+        let fine = skip
+            .weight
+            .val()
+            .reshape([1, heads, channels])
+            .matmul(per_pixel);
+        let bias = skip.bias.as_ref().map(|b| b.val().reshape([1, heads, 1]));
+        match bias {
+            Some(bias) => coarse + fine + bias,
+            None => coarse + fine,
+        }
     }
 }
 
 /// Q values per component: `[batch, functions]`, `[batch, heads * S*S]` (head h's pixels
-/// at h * S*S..), `[batch, S*S]`.
+/// at h * S*S..), `[batch, S*S]`; each head's pixels in the input's patch order.
 #[derive(Debug, Clone)]
 pub(crate) struct QValues {
     pub(crate) components: [Tensor<2>; COMPONENTS],
+    /// The screen's side S and the input's patch side f (`env::patch_position`).
+    size: usize,
+    patch: usize,
 }
 
 impl QValues {
-    /// Per state, each component's Q values as plain vectors.
+    /// Where the component output `index` (head h, screen pixel p: h S^2 + p, as
+    /// `ComponentAction::output_index` numbers them) sits in `components`.
+    pub(crate) fn position(&self, component: usize, index: usize) -> usize {
+        if component == FUNCTION {
+            return index;
+        }
+        let pixels = self.size * self.size;
+        let (head, pixel) = (index / pixels, index % pixels);
+        head * pixels + patch_position(pixel, self.size, self.patch)
+    }
+
+    /// Per state, each component's Q values as plain vectors, pixels in screen order.
     pub(crate) fn rows(self) -> Vec<QRow> {
+        let order: Vec<Vec<usize>> = (0..COMPONENTS)
+            .map(|d| {
+                let [_, width] = self.components[d].dims();
+                (0..width).map(|i| self.position(d, i)).collect()
+            })
+            .collect();
         let columns = self.components.map(|c| {
             let [_, width] = c.dims();
             (
@@ -124,9 +215,11 @@ impl QValues {
         let states = columns[FUNCTION].1.len() / columns[FUNCTION].0;
         (0..states)
             .map(|i| {
-                columns
-                    .each_ref()
-                    .map(|(w, v)| v[i * w..(i + 1) * w].to_vec())
+                std::array::from_fn(|d| {
+                    let (w, v) = &columns[d];
+                    let row = &v[i * w..(i + 1) * w];
+                    order[d].iter().map(|&j| row[j]).collect()
+                })
             })
             .collect()
     }
@@ -139,6 +232,8 @@ pub struct QNetwork {
     function: DenseBranch,
     screen: ScreenBranch,
     screen2: ScreenBranch,
+    /// The input's patch side (`InputSpec::patch`).
+    patch: usize,
 }
 
 /// Passes `x` forward unchanged and scales its gradient by `scale` on the way back.
@@ -168,30 +263,28 @@ impl QNetwork {
                 let units = block
                     .kernels
                     .iter()
-                    .map(|&k| ConvUnit::new(width, block.filters, k, device))
+                    .map(|&k| ConvUnit::new(width, block.filters, k, block.stride, device))
                     .collect();
                 width = block.filters * block.kernels.len();
                 ParallelBlock { units }
             })
             .collect();
-        let pooled = (config.screen_size as usize / config.pool).pow(2) * width;
+        let pooled = (config.trunk_size() / config.pool).pow(2) * width;
+        let heads = screen_head_count(config.screen_heads);
         Self {
             trunk,
             value: DenseBranch::new(pooled, config, 1, device),
             function: DenseBranch::new(pooled, config, FunctionId::ALL.len(), device),
-            screen: ScreenBranch::new(
-                width,
-                config.screen_filters,
-                screen_head_count(config.screen_heads),
-                device,
-            ),
-            screen2: ScreenBranch::new(width, config.screen_filters, 1, device),
+            screen: ScreenBranch::new(width, channels, config, heads, device),
+            screen2: ScreenBranch::new(width, channels, config, 1, device),
+            patch: config.patch(),
         }
     }
 
-    /// `x`: `[batch, channels, S, S]`.
+    /// `x`: `[batch, channels, S, S]`, cut into patches (`state_batch`) if the first block
+    /// is patchifying.
     pub(crate) fn forward(&self, x: Tensor<4>) -> QValues {
-        let mut h = x;
+        let mut h = x.clone();
         for block in &self.trunk {
             h = block.forward(h);
         }
@@ -209,11 +302,14 @@ impl QNetwork {
         };
         let function = self.function.forward(per_component(&action_input));
         let [batch, functions] = function.dims();
+        let [.., coarse] = x.dims();
         QValues {
+            size: coarse * self.patch,
+            patch: self.patch,
             components: [
                 duel(function.reshape([batch, 1, functions])),
-                duel(self.screen.forward(per_component(&action_input))),
-                duel(self.screen2.forward(per_component(&action_input))),
+                duel(self.screen.forward(per_component(&action_input), &x)),
+                duel(self.screen2.forward(per_component(&action_input), &x)),
             ],
         }
     }
@@ -264,8 +360,10 @@ impl QNetwork {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::agent::action::SCREEN;
+    use crate::agent::batch::InputSpec;
     use crate::agent::batch::state_batch;
-    use crate::agent::config::TrainConfig;
+    use crate::agent::config::{ConvBlock, TrainConfig};
     use crate::agent::test_support::{close, observed_states, scenario, tiny_input, values};
 
     #[test]
@@ -293,6 +391,46 @@ mod tests {
         assert!(before.iter().zip(&now).any(|(a, b)| a != b));
         for ((a, b), m) in before.iter().zip(&now).zip(&moved) {
             assert!(close(*m, 0.25 * a + 0.75 * b, 1e-6), "{m} from {a} and {b}");
+        }
+    }
+
+    #[test]
+    fn patchified_screen_heads_value_each_screen_pixel_in_place() {
+        let mut config = TrainConfig::tiny().network;
+        config.trunk[0] = ConvBlock::new(2, &[2]).strided(2);
+        let scenario = scenario("4m");
+        let input = InputSpec::new(scenario.features.clone(), &config);
+        let device = Device::flex();
+        // Every weight zero but the screen branch's skip of the input layers: its
+        // advantages are then the number of input channels set at each pixel.
+        struct Zero;
+        impl ModuleMapper for Zero {
+            fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+                param.map(|t| t.zeros_like())
+            }
+        }
+        let mut network = QNetwork::new(&config, input.channels, &device, 0).map(&mut Zero);
+        let skip = network
+            .screen
+            .input_skip
+            .as_mut()
+            .expect("a patchifying trunk");
+        skip.weight = skip.weight.clone().map(|w| w.ones_like());
+        let states = observed_states(&input, 2);
+        let rows = network
+            .forward(state_batch(states.iter(), &input, &device))
+            .rows();
+        for (state, row) in states.iter().zip(rows) {
+            let lowest = row[SCREEN].iter().copied().fold(f32::MAX, f32::min);
+            let raised: Vec<u32> = (0..row[SCREEN].len() as u32)
+                .filter(|&p| row[SCREEN][p as usize] > lowest + 0.5)
+                .collect();
+            assert!(!raised.is_empty());
+            assert_eq!(
+                raised,
+                state.cells.to_vec(),
+                "the occupied pixels, in screen order"
+            );
         }
     }
 

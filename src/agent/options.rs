@@ -70,11 +70,7 @@ impl TrainOptions {
                 s.name
             );
         }
-        Ok(InputSpec {
-            channels: crate::env::channels(&features),
-            features,
-            size: self.config.network.screen_size as usize,
-        })
+        Ok(InputSpec::new(features, &self.config.network))
     }
 
     /// The network a run starts from, its weights drawn from the run's seed (a resumed run

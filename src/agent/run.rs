@@ -232,11 +232,7 @@ impl Model {
         Policy::new(
             &self.network,
             self.target.as_ref(),
-            InputSpec {
-                features: scenario.features.clone(),
-                channels: self.run.channels,
-                size,
-            },
+            InputSpec::new(scenario.features.clone(), network),
             GreedyRule {
                 selection: self.run.train.learning.selection,
                 heads: network.screen_heads,

@@ -50,11 +50,7 @@ pub(crate) fn scenario(name: &str) -> Scenario {
 
 /// The network input of `scenario` at the tiny preset's screen size.
 pub(crate) fn tiny_input(scenario: &Scenario) -> InputSpec {
-    InputSpec {
-        features: scenario.features.clone(),
-        channels: crate::env::channels(&scenario.features),
-        size: TrainConfig::tiny().network.screen_size as usize,
-    }
+    InputSpec::new(scenario.features.clone(), &TrainConfig::tiny().network)
 }
 
 /// A few observed states of 4m at the input's screen size.

@@ -50,6 +50,7 @@ use super::options::TrainOptions;
 use super::policy::{Decision, Exploration, Policy};
 use super::replay::{ReplayMemory, Transition};
 use super::run;
+use super::timing::StepTimes;
 use crate::env::{SparseState, VecEnv};
 use crate::eval::EvalRow;
 use crate::sim::Outcome;
@@ -75,6 +76,8 @@ pub struct Trainer {
     pub(super) best: Option<BestNetworks>,
     /// Held while this trainer writes its run directory.
     pub(super) _lock: Option<std::fs::File>,
+    /// Wall time so far by part of the step.
+    pub(super) times: StepTimes,
 }
 
 /// The networks at the best validation so far.
@@ -149,6 +152,7 @@ impl Trainer {
             envs_made,
             metrics,
             recent_scores: Default::default(),
+            times: Default::default(),
             validations: Vec::new(),
             best: None,
             _lock: lock,
@@ -166,6 +170,11 @@ impl Trainer {
 
     pub fn episodes(&self) -> u64 {
         self.episodes
+    }
+
+    /// Wall time so far by part of the step (since this trainer was made or resumed).
+    pub fn times(&self) -> &StepTimes {
+        &self.times
     }
 
     pub fn memory(&self) -> &ReplayMemory {
@@ -237,8 +246,10 @@ impl Trainer {
             .iter()
             .map(|l| available_bits(&l.observation.available_actions))
             .collect();
-        let mut decisions: Vec<Decision> =
-            policy.act(&states, &available, exploration, &mut self.rng);
+        let rng = &mut self.rng;
+        let mut decisions: Vec<Decision> = StepTimes::time(&mut self.times.acting, || {
+            policy.act(&states, &available, exploration, rng)
+        });
         if configured.guide_share > 0.0 {
             for (decision, lane) in decisions.iter_mut().zip(&self.lanes) {
                 if decision.explored && self.rng.random_bool(configured.guide_share) {
@@ -250,10 +261,13 @@ impl Trainer {
             }
         }
         let input = &self.input;
-        let steps = self.envs.run(|i, env| {
-            let step = env.step(&decisions[i].action.to_action(input.size))?;
-            let state = Arc::new(input.state(&step.observation));
-            Ok::<_, crate::env::ActionError>((step, state))
+        let envs = &mut self.envs;
+        let steps = StepTimes::time(&mut self.times.env, || {
+            envs.run(|i, env| {
+                let step = env.step(&decisions[i].action.to_action(input.size))?;
+                let state = Arc::new(input.state(&step.observation));
+                Ok::<_, crate::env::ActionError>((step, state))
+            })
         });
         let size = self.input.size;
         let mut finished = Vec::new();
@@ -264,9 +278,12 @@ impl Trainer {
             lane.tally
                 .count(decision, step.reward, &lane.observation, size);
             let outcome = step.outcome;
-            for transition in lane.advance(decision.action, step, next_state) {
-                self.memory.push(transition);
-            }
+            let memory = &mut self.memory;
+            StepTimes::time(&mut self.times.replay, || {
+                for transition in lane.advance(decision.action, step, next_state) {
+                    memory.push(transition);
+                }
+            });
             self.env_steps += 1;
             if let Some(outcome) = outcome {
                 finished.push(self.finish_episode(i, outcome, epsilon));
@@ -321,10 +338,12 @@ impl Trainer {
         );
         let beta = self.options.config.replay.beta(now, self.options.steps);
         for _ in 0..batches {
-            let sample = self.memory.sample(learning.batch_size, beta, &mut self.rng);
-            let batch: Vec<&Transition> =
-                sample.indices.iter().map(|&i| self.memory.get(i)).collect();
-            let result = self.learner.learn(&batch, &sample.weights);
+            let (memory, rng) = (&self.memory, &mut self.rng);
+            let sample = StepTimes::time(&mut self.times.replay, || {
+                memory.sample(learning.batch_size, beta, rng)
+            });
+            let batch: Vec<&Transition> = sample.indices.iter().map(|&i| memory.get(i)).collect();
+            let result = self.learner.learn(&batch, &sample.weights, &mut self.times);
             anyhow::ensure!(
                 result.loss.is_finite(),
                 "the loss became {} at env step {} (update {}); {STOPPED}",
@@ -332,7 +351,10 @@ impl Trainer {
                 now,
                 self.updates
             );
-            self.memory.update_priorities(&sample.indices, &result.td);
+            let memory = &mut self.memory;
+            StepTimes::time(&mut self.times.replay, || {
+                memory.update_priorities(&sample.indices, &result.td)
+            });
             for lane in &mut self.lanes {
                 lane.tally.count_update(result.loss);
             }

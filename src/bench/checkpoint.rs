@@ -65,11 +65,7 @@ pub fn bench_checkpoint(
 
     let scenario = config.network.observe(scenario);
     let size = scenario.screen_size as usize;
-    let input = InputSpec {
-        channels: crate::env::channels(&scenario.features),
-        features: scenario.features.clone(),
-        size,
-    };
+    let input = InputSpec::new(scenario.features.clone(), &config.network);
     let capacity = config.replay.capacity;
     let mut memory = ReplayMemory::new(capacity, config.replay.priorities());
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(0);
@@ -124,7 +120,7 @@ pub fn bench_checkpoint(
     let batch: Vec<&Transition> = (0..config.learning.batch_size)
         .map(|i| memory.get(i))
         .collect();
-    learner.learn(&batch, &vec![1.0; batch.len()]);
+    learner.learn(&batch, &vec![1.0; batch.len()], &mut Default::default());
 
     let dir =
         std::env::temp_dir().join(format!("skirmish-bench-checkpoint-{}", std::process::id()));

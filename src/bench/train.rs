@@ -5,6 +5,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use crate::agent::timing::StepTimes;
 use crate::agent::{TrainConfig, Trainer};
 use crate::scenario::Scenario;
 
@@ -13,11 +14,49 @@ pub struct TrainBenchReport {
     pub preset: String,
     pub scenario: String,
     pub device: String,
+    /// The screen the network observes and clicks on (S x S).
+    pub screen_size: u32,
     pub env_steps_per_s: f64,
     pub updates_per_s: f64,
     pub batch_size: usize,
     pub envs: usize,
     pub bytes_per_transition: usize,
+    /// Milliseconds per env step spent in each part (`StepTimes`), summing to about
+    /// 1000 / env_steps_per_s.
+    pub ms_per_env_step: TimeShares,
+}
+
+/// `StepTimes` as milliseconds per env step, one field per part.
+#[derive(Debug, Clone, Serialize)]
+pub struct TimeShares {
+    pub acting: f64,
+    pub env: f64,
+    pub replay: f64,
+    pub inputs: f64,
+    pub targets: f64,
+    pub forward: f64,
+    pub backward: f64,
+    pub optimiser: f64,
+    /// What no part accounts for (the loop, metrics, episode resets).
+    pub other: f64,
+}
+
+impl TimeShares {
+    fn new(times: &StepTimes, steps: u64, elapsed: f64) -> Self {
+        let ms = |d: std::time::Duration| d.as_secs_f64() * 1000.0 / steps as f64;
+        let measured: f64 = times.parts().iter().map(|&(_, d)| ms(d)).sum();
+        Self {
+            acting: ms(times.acting),
+            env: ms(times.env),
+            replay: ms(times.replay),
+            inputs: ms(times.inputs),
+            targets: ms(times.targets),
+            forward: ms(times.forward),
+            backward: ms(times.backward),
+            optimiser: ms(times.optimiser),
+            other: (elapsed * 1000.0 / steps as f64 - measured).max(0.0),
+        }
+    }
 }
 
 /// Full training (acting, storing, learning every `train_every` steps) for `seconds`,
@@ -40,17 +79,20 @@ pub fn bench_train(
     while trainer.env_steps() < warm_up + config.envs as u64 {
         trainer.step()?;
     }
-    let (steps0, updates0) = (trainer.env_steps(), trainer.updates());
+    let (steps0, updates0, times0) = (trainer.env_steps(), trainer.updates(), *trainer.times());
     let start = Instant::now();
     while start.elapsed().as_secs_f64() < seconds {
         trainer.step()?;
     }
     let elapsed = start.elapsed().as_secs_f64();
+    let steps = trainer.env_steps() - steps0;
     Ok(TrainBenchReport {
         preset: preset.to_string(),
         scenario: scenario.name.clone(),
         device: device_line.to_string(),
-        env_steps_per_s: (trainer.env_steps() - steps0) as f64 / elapsed,
+        screen_size: config.network.screen_size,
+        ms_per_env_step: TimeShares::new(&trainer.times().since(&times0), steps, elapsed),
+        env_steps_per_s: steps as f64 / elapsed,
         updates_per_s: (trainer.updates() - updates0) as f64 / elapsed,
         batch_size: config.learning.batch_size,
         envs: config.envs,
@@ -62,13 +104,29 @@ impl fmt::Display for TrainBenchReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "{} on {}: {:.0} env steps/s, {:.1} learner updates/s (batch {}), replay {} bytes/transition",
+            "{} on {} at {}x{}: {:.0} env steps/s, {:.1} learner updates/s (batch {}), replay {} bytes/transition",
             self.preset,
             self.scenario,
+            self.screen_size,
+            self.screen_size,
             self.env_steps_per_s,
             self.updates_per_s,
             self.batch_size,
             self.bytes_per_transition
+        )?;
+        let t = &self.ms_per_env_step;
+        write!(
+            f,
+            "\n  ms per env step: acting {:.2}, env {:.2}, replay {:.2}, inputs {:.2}, targets {:.2}, forward {:.2}, backward {:.2}, optimiser {:.2}, other {:.2}",
+            t.acting,
+            t.env,
+            t.replay,
+            t.inputs,
+            t.targets,
+            t.forward,
+            t.backward,
+            t.optimiser,
+            t.other
         )
     }
 }

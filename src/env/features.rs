@@ -117,6 +117,19 @@ impl CompactState {
     }
 }
 
+/// Where screen cell `cell` (`y * S + x`) goes when an S x S layer is cut into f x f
+/// patches (f = `patch`) and laid out patch-major, "space to depth": the layer becomes
+/// f * f layers of (S/f)^2 pixels, layer `dy * f + dx` holding each patch's pixel at
+/// offset (dy, dx). A network whose first convolution covers exactly one patch then
+/// reads its input as a 1x1 convolution does, with no reordering. `patch` must divide S.
+pub fn patch_position(cell: usize, size: usize, patch: usize) -> usize {
+    if patch == 1 {
+        return cell;
+    }
+    let (y, x, coarse) = (cell / size, cell % size, size / patch);
+    ((y % patch) * patch + x % patch) * coarse * coarse + (y / patch) * coarse + x / patch
+}
+
 /// Where each code lands among the network's input channels.
 struct ChannelLayout {
     cells: usize,
@@ -207,12 +220,17 @@ impl SparseState {
     }
 
     /// Writes the network input into `out` (zeroed, `channels(config) * S * S` floats),
-    /// touching only the occupied pixels.
-    pub fn write_tensor(&self, config: &FeatureConfig, out: &mut [f32]) {
+    /// touching only the occupied pixels; each channel's pixels in the order
+    /// [`patch_position`] gives for `patch` (1: the screen's own order).
+    pub fn write_tensor(&self, config: &FeatureConfig, patch: usize, out: &mut [f32]) {
         let layout = ChannelLayout::new(config, self.size * self.size, out.len());
         for (i, &cell) in self.cells.iter().enumerate() {
             let code = &self.codes[i * CODES..(i + 1) * CODES];
-            layout.write(|k| code[k], cell as usize, out);
+            layout.write(
+                |k| code[k],
+                patch_position(cell as usize, self.size, patch),
+                out,
+            );
         }
     }
 }

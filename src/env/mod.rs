@@ -17,7 +17,7 @@ mod vec_env;
 
 pub use action::{Action, ActionError, FunctionId, Point};
 pub use environment::{Env, Observation, StepType, TimeStep};
-pub use features::{CompactState, SparseState, channels};
+pub use features::{CompactState, SparseState, channels, patch_position};
 pub use reward::RewardScale;
 pub use screen::{
     Camera, Layer, PLAYER_ENEMY, PLAYER_SELF, PixelMap, display_points, feature_layers,

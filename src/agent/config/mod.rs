@@ -63,7 +63,10 @@ pub struct NetworkConfig {
     /// The environment's screen is set to this size (S x S feature layers).
     pub screen_size: u32,
     /// Trunk blocks in order; each runs parallel convolutions (one per kernel size, all
-    /// with `filters` filters) and concatenates them.
+    /// with `filters` filters) and concatenates them. A first block with a stride f above
+    /// 1 turns each f x f patch of the screen into one pixel: the rest of the network runs
+    /// at S/f, and the screen branches come back to S through a sub-pixel output plus a
+    /// 1x1 convolution of the input layers at full resolution (`network.rs`).
     pub trunk: Vec<ConvBlock>,
     /// Filters of the 3x3 convolution that starts the screen and screen2 branches.
     pub screen_filters: usize,
@@ -104,6 +107,17 @@ pub enum Selection {
 }
 
 impl NetworkConfig {
+    /// The side of the patches the first block turns into pixels (1: none): how many
+    /// times smaller than the screen the trunk's output is.
+    pub fn patch(&self) -> usize {
+        self.trunk.first().map_or(1, |b| b.stride)
+    }
+
+    /// The side of the trunk's output, in pixels.
+    pub fn trunk_size(&self) -> usize {
+        self.screen_size as usize / self.patch()
+    }
+
     /// The scenario as this network sees it: its screen at the network's input size.
     pub fn observe(&self, scenario: &Scenario) -> Scenario {
         let mut scenario = scenario.clone();
@@ -117,6 +131,15 @@ impl NetworkConfig {
 pub struct ConvBlock {
     pub filters: usize,
     pub kernels: Vec<usize>,
+    /// 1: "same" padding, odd kernels. s > 1 (the first block only, with the one kernel
+    /// size s): each output pixel is one s x s patch of the screen, so the picture shrinks
+    /// s-fold; s must divide the screen size.
+    #[serde(default = "one_usize")]
+    pub stride: usize,
+}
+
+fn one_usize() -> usize {
+    1
 }
 
 impl ConvBlock {
@@ -125,7 +148,14 @@ impl ConvBlock {
         Self {
             filters,
             kernels: kernels.to_vec(),
+            stride: 1,
         }
+    }
+
+    /// The same block shrinking the picture `stride`-fold.
+    pub fn strided(mut self, stride: usize) -> Self {
+        self.stride = stride;
+        self
     }
 }
 
@@ -303,15 +333,35 @@ impl TrainConfig {
         {
             return fail("network.trunk", "needs blocks with filters > 0 and kernels");
         }
-        if n.trunk
-            .iter()
-            .flat_map(|b| &b.kernels)
-            .any(|&k| k == 0 || k % 2 == 0)
-        {
+        if n.trunk.iter().any(|b| b.stride == 0) {
+            return fail("network.trunk", "stride must be positive");
+        }
+        if n.trunk.iter().skip(1).any(|b| b.stride != 1) {
+            return fail("network.trunk", "only the first block may have a stride");
+        }
+        let patch = n.patch();
+        let unstrided = n.trunk.iter().filter(|b| b.stride == 1);
+        if unstrided.flat_map(|b| &b.kernels).any(|&k| k % 2 == 0) {
             return fail("network.trunk", "kernels must be odd (same padding)");
         }
-        if n.pool == 0 || n.pool > n.screen_size as usize {
-            return fail("network.pool", "must be 1..=screen_size");
+        if patch > 1 && n.trunk[0].kernels != [patch] {
+            return fail(
+                "network.trunk",
+                "a strided first block has the one kernel size of its stride (one patch)",
+            );
+        }
+        if n.screen_size as usize % patch != 0 {
+            return fail(
+                "network.trunk",
+                "the first block's stride must divide screen_size",
+            );
+        }
+        let size = n.trunk_size();
+        if n.pool == 0 || n.pool > size {
+            return fail(
+                "network.pool",
+                "must be 1..= the trunk's output size (screen_size over the strides)",
+            );
         }
         if n.screen_filters == 0 || n.dense.contains(&0) {
             return fail("network.dense", "layer sizes must be positive");

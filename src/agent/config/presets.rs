@@ -6,7 +6,7 @@ use super::{
 };
 
 /// The presets `--preset` names.
-pub const PRESETS: [&str; 3] = ["reference", "cpu", "tiny"];
+pub const PRESETS: [&str; 4] = ["reference", "cpu", "cpu84", "tiny"];
 
 impl TrainConfig {
     /// The reference work's network and hyperparameters: needs a GPU.
@@ -118,6 +118,26 @@ impl TrainConfig {
         config
     }
 
+    /// The cpu preset's schedule at the mission's 84x84 screen: the first block turns
+    /// each 4 x 4 patch into one pixel, every later convolution runs at 21x21, and the
+    /// screen branches return to 84x84 through sub-pixel outputs and a 1x1 convolution
+    /// of the input layers (`NetworkConfig::trunk`), so a click can land on one Marine.
+    pub fn cpu84() -> Self {
+        let mut config = Self::cpu();
+        config.network = NetworkConfig {
+            screen_size: 84,
+            trunk: vec![
+                ConvBlock::new(16, &[4]).strided(4),
+                ConvBlock::new(16, &[3]),
+            ],
+            screen_filters: 8,
+            pool: 3,
+            dense: vec![64],
+            screen_heads: config.network.screen_heads,
+        };
+        config
+    }
+
     /// Smallest that still has every part: for tests and smoke runs.
     pub fn tiny() -> Self {
         let mut config = Self::cpu();
@@ -141,6 +161,7 @@ impl TrainConfig {
         match name {
             "reference" => Ok(Self::reference()),
             "cpu" => Ok(Self::cpu()),
+            "cpu84" => Ok(Self::cpu84()),
             "tiny" => Ok(Self::tiny()),
             other => anyhow::bail!("unknown preset {other:?} (presets: {})", PRESETS.join(", ")),
         }
