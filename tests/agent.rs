@@ -48,11 +48,7 @@ fn reference_policy(network: &QNetwork, input: &InputSpec) -> Policy {
 }
 
 fn tiny_input(scenario: &skirmish::scenario::Scenario) -> InputSpec {
-    InputSpec {
-        features: scenario.features.clone(),
-        channels: skirmish::env::channels(&scenario.features),
-        size: TrainConfig::tiny().network.screen_size as usize,
-    }
+    InputSpec::new(scenario.features.clone(), &TrainConfig::tiny().network)
 }
 
 #[test]
@@ -95,7 +91,7 @@ fn target_copy_and_checkpoint_round_trip_keep_q_values() {
     let before = q_of(&learner.online);
     let (kept, shared) = (learner.online.snapshot(), learner.online.clone());
     for _ in 0..3 {
-        let result = learner.learn(&refs, &vec![1.0; refs.len()]);
+        let result = learner.learn(&refs, &vec![1.0; refs.len()], &mut Default::default());
         assert!(result.loss.is_finite());
         assert_eq!(result.td.len(), refs.len());
     }
@@ -160,7 +156,7 @@ fn sparse_state_round_trips_and_gives_the_same_tensor() {
     assert!(!sparse.cells.is_empty());
     let slot = skirmish::env::channels(&scenario.features) * compact.size * compact.size;
     let mut from_sparse = vec![0.0; slot];
-    sparse.write_tensor(&scenario.features, &mut from_sparse);
+    sparse.write_tensor(&scenario.features, 1, &mut from_sparse);
     assert_eq!(from_sparse, compact.to_tensor(&scenario.features));
     assert!(
         sparse.bytes() * 10 < compact.codes.len(),
@@ -182,18 +178,23 @@ fn wgpu_and_cpu_agree_on_a_tiny_network() {
     };
     eprintln!("{line}");
     let scenario = common::scenario("4m");
-    let input = tiny_input(&scenario);
-    let cpu = Device::flex();
-    let network = QNetwork::new(&TrainConfig::tiny().network, input.channels, &cpu, 0);
-    let on_gpu = burn::module::Module::to_device(network.clone(), &gpu);
-    let states = common::observed_states("4m", &input, 4);
-    let probe: Vec<&SparseState> = states.iter().collect();
-    let a = reference_policy(&network, &input).q_values(&probe);
-    let b = reference_policy(&on_gpu, &input).q_values(&probe);
-    for (ra, rb) in a.iter().zip(&b) {
-        for (ca, cb) in ra.iter().zip(rb) {
-            for (x, y) in ca.iter().zip(cb) {
-                assert!(close(*x, *y, 1e-3), "cpu {x} vs wgpu {y}");
+    // The tiny network, and the same with cpu84's patchifying first block.
+    let mut patchified = TrainConfig::tiny().network;
+    patchified.trunk[0] = skirmish::agent::config::ConvBlock::new(2, &[2]).strided(2);
+    for config in [TrainConfig::tiny().network, patchified] {
+        let input = InputSpec::new(scenario.features.clone(), &config);
+        let cpu = Device::flex();
+        let network = QNetwork::new(&config, input.channels, &cpu, 0);
+        let on_gpu = burn::module::Module::to_device(network.clone(), &gpu);
+        let states = common::observed_states("4m", &input, 4);
+        let probe: Vec<&SparseState> = states.iter().collect();
+        let a = reference_policy(&network, &input).q_values(&probe);
+        let b = reference_policy(&on_gpu, &input).q_values(&probe);
+        for (ra, rb) in a.iter().zip(&b) {
+            for (ca, cb) in ra.iter().zip(rb) {
+                for (x, y) in ca.iter().zip(cb) {
+                    assert!(close(*x, *y, 1e-3), "cpu {x} vs wgpu {y}");
+                }
             }
         }
     }
@@ -258,7 +259,9 @@ fn contextual_bandit(config: &TrainConfig) -> Vec<ComponentAction> {
             })
             .collect();
         let refs: Vec<&Transition> = batch.iter().collect();
-        let loss = learner.learn(&refs, &vec![1.0; refs.len()]).loss;
+        let loss = learner
+            .learn(&refs, &vec![1.0; refs.len()], &mut Default::default())
+            .loss;
         assert!(loss.is_finite());
     }
     learner.update_target();
@@ -402,6 +405,30 @@ fn a_seeded_run_writes_its_directory_and_repeats_exactly() {
             .to_string()
             .contains("--init-from needs the same preset")
     );
+}
+
+#[test]
+fn a_patchifying_network_trains_repeatably_and_plays_back_as_saved() {
+    let _turn = serial();
+    let mut config = TrainConfig::tiny();
+    config.eval_episodes = 16;
+    // cpu84's design on the tiny screen: 2 x 2 patches, the trunk at 4x4.
+    config.network.trunk[0] = skirmish::agent::config::ConvBlock::new(2, &[2]).strided(2);
+    let (a, b) = (common::fresh_dir("patch-a"), common::fresh_dir("patch-b"));
+    tiny_run(&a, config.clone(), 800).unwrap();
+    tiny_run(&b, config, 800).unwrap();
+    for file in [run::METRICS_FILE, run::EVAL_FILE] {
+        let same = std::fs::read(a.join(file)).unwrap() == std::fs::read(b.join(file)).unwrap();
+        assert!(same, "{file} differs between two runs with the same seed");
+    }
+    let rows: Vec<eval::EvalRow> =
+        serde_json::from_str(&std::fs::read_to_string(a.join(run::EVAL_FILE)).unwrap()).unwrap();
+    let model = Model::load(&a, &Device::flex()).unwrap();
+    let adapted = model.adapt(&common::scenario("4m")).unwrap();
+    let policy = model.policy(&adapted);
+    let again =
+        skirmish::agent::evaluate_policy(&policy, &adapted, "trained", 16, 2, 0.0, 2).unwrap();
+    assert_eq!(again, rows[0]);
 }
 
 #[test]

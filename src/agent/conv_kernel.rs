@@ -136,14 +136,24 @@ impl Shape {
 
     /// cols `[C K K, H W]` of one image `[C, H, W]`, zero where the kernel overhangs.
     fn im2col(&self, image: &[f32], cols: &mut [f32]) {
-        let (hw, w, pad) = (self.pixels(), self.width, self.kernel / 2);
-        cols.fill(0.0);
-        self.for_each_tap_row(|tap, c, iy, oy, lo, hi| {
-            let kx = tap % self.kernel;
-            let src = c * hw + iy * w + lo + kx - pad;
-            let dst = tap * hw + oy * w;
-            cols[dst + lo..dst + hi].copy_from_slice(&image[src..src + hi - lo]);
-        });
+        let (h, w, k) = (self.height, self.width, self.kernel);
+        let pad = k / 2;
+        for (tap, rows) in cols.chunks_mut(h * w).enumerate() {
+            let (c, ky, kx) = (tap / (k * k), tap / k % k, tap % k);
+            let lo = pad.saturating_sub(kx);
+            let hi = (w + pad).saturating_sub(kx).min(w).max(lo);
+            for (oy, row) in rows.chunks_mut(w).enumerate() {
+                let iy = oy + ky;
+                if iy < pad || iy - pad >= h {
+                    row.fill(0.0);
+                    continue;
+                }
+                let src = c * h * w + (iy - pad) * w + lo + kx - pad;
+                row[..lo].fill(0.0);
+                row[hi..].fill(0.0);
+                row[lo..hi].copy_from_slice(&image[src..src + hi - lo]);
+            }
+        }
     }
 
     /// Adds cols `[C K K, H W]` back onto one image's gradient `[C, H, W]`.
@@ -240,6 +250,30 @@ fn forward(shape: Shape, x: &[f32], weight: &[f32], bias: &[f32], apply_relu: bo
     out
 }
 
+/// One image's share of the weight gradient (dw `[F, C K K]` = g `[F, H W]` x cols^T),
+/// and its input gradient into `dx` (cols' gradient w^T x g, summed back onto the image).
+fn image_backward(
+    shape: Shape,
+    image: &[f32],
+    weight: &[f32],
+    g: &[f32],
+    dx: Option<&mut [f32]>,
+) -> Vec<f32> {
+    let (taps, hw, filters) = (shape.taps(), shape.pixels(), shape.filters);
+    with_columns(taps * hw, |cols| {
+        shape.im2col(image, cols);
+        let mut dw = vec![0.0f32; filters * taps];
+        let (g_rows, cols_t) = ((g, 1, hw as isize), (&*cols, hw as isize, 1));
+        matmul((filters, taps, hw), &mut dw, false, g_rows, cols_t);
+        if let Some(dx) = dx {
+            let (w_t, g_rows) = ((weight, taps as isize, 1), (g, 1, hw as isize));
+            matmul((taps, hw, filters), cols, false, w_t, g_rows);
+            shape.col2im_add(cols, dx);
+        }
+        dw
+    })
+}
+
 /// dx (when `input`), dw and db from the output gradient `grad`.
 fn backward(
     shape: Shape,
@@ -248,38 +282,28 @@ fn backward(
     grad: &[f32],
     input: bool,
 ) -> (Option<Vec<f32>>, Vec<f32>, Vec<f32>) {
-    let (taps, hw, filters) = (shape.taps(), shape.pixels(), shape.filters);
-    // Per image: its dw share, and its dx.
-    let per_image: Vec<(Vec<f32>, Vec<f32>)> = x
+    let (hw, filters) = (shape.pixels(), shape.filters);
+    let images = x
         .par_chunks(shape.image())
-        .zip(grad.par_chunks(shape.output()))
-        .map(|(image, g)| {
-            with_columns(taps * hw, |cols| {
-                shape.im2col(image, cols);
-                // dw [F, C K K] = g [F, H W] x cols^T.
-                let mut dw = vec![0.0f32; filters * taps];
-                let (g_rows, cols_t) = ((g, 1, hw as isize), (&*cols, hw as isize, 1));
-                matmul((filters, taps, hw), &mut dw, false, g_rows, cols_t);
-                let mut dx = Vec::new();
-                if input {
-                    // dcols [C K K, H W] = w^T x g, then summed back onto the image.
-                    let (w_t, g_rows) = ((weight, taps as isize, 1), (g, 1, hw as isize));
-                    matmul((taps, hw, filters), cols, false, w_t, g_rows);
-                    dx = vec![0.0f32; shape.image()];
-                    shape.col2im_add(cols, &mut dx);
-                }
-                (dw, dx)
-            })
-        })
-        .collect();
+        .zip(grad.par_chunks(shape.output()));
+    let (dx, shares): (Option<Vec<f32>>, Vec<Vec<f32>>) = if input {
+        let mut dx = vec![0.0f32; x.len()];
+        let shares = dx
+            .par_chunks_mut(shape.image())
+            .zip(images)
+            .map(|(dx, (image, g))| image_backward(shape, image, weight, g, Some(dx)))
+            .collect();
+        (Some(dx), shares)
+    } else {
+        let shares = images
+            .map(|(image, g)| image_backward(shape, image, weight, g, None))
+            .collect();
+        (None, shares)
+    };
     // Summed in image order, whatever the threads did.
-    let mut dw = vec![0.0f32; filters * taps];
-    let mut dx = input.then(|| Vec::with_capacity(shape.batch * shape.image()));
-    for (share, image_dx) in per_image {
+    let mut dw = vec![0.0f32; filters * shape.taps()];
+    for share in shares {
         dw.iter_mut().zip(&share).for_each(|(a, b)| *a += b);
-        if let Some(dx) = &mut dx {
-            dx.extend_from_slice(&image_dx);
-        }
     }
     let mut db = vec![0.0f32; filters];
     for g in grad.chunks(shape.output()) {

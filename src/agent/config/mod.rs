@@ -350,7 +350,7 @@ impl TrainConfig {
                 "a strided first block has the one kernel size of its stride (one patch)",
             );
         }
-        if n.screen_size as usize % patch != 0 {
+        if !(n.screen_size as usize).is_multiple_of(patch) {
             return fail(
                 "network.trunk",
                 "the first block's stride must divide screen_size",

@@ -163,4 +163,46 @@ mod tests {
         let error = TrainConfig::from_toml(&base, "[network]\npool = 0\n", "run.toml").unwrap_err();
         assert_eq!((error.line, error.field.as_str()), (2, "network.pool"));
     }
+
+    #[test]
+    fn only_a_first_block_of_one_patch_may_stride() {
+        for name in crate::agent::PRESETS {
+            TrainConfig::preset(name).unwrap().validate().unwrap();
+        }
+        let base = TrainConfig::cpu84();
+        let trunk = |blocks: &str| format!("[network]\ntrunk = [{blocks}]\n");
+        let fine = "{ filters = 8, kernels = [6], stride = 6 }, { filters = 8, kernels = [3] }";
+        let config = TrainConfig::from_toml(&base, &trunk(fine), "run.toml").unwrap();
+        assert_eq!(
+            (config.network.patch(), config.network.trunk_size()),
+            (6, 14)
+        );
+        for (blocks, why) in [
+            (
+                "{ filters = 8, kernels = [4], stride = 4 }, { filters = 8, kernels = [3], stride = 3 }",
+                "only the first",
+            ),
+            (
+                "{ filters = 8, kernels = [8], stride = 4 }",
+                "one kernel size of its stride",
+            ),
+            (
+                "{ filters = 8, kernels = [4, 3], stride = 4 }",
+                "one kernel size of its stride",
+            ),
+            (
+                "{ filters = 8, kernels = [5], stride = 5 }",
+                "must divide screen_size",
+            ),
+            (
+                "{ filters = 8, kernels = [4], stride = 4 }, { filters = 8, kernels = [2] }",
+                "odd",
+            ),
+            ("{ filters = 8, kernels = [1], stride = 0 }", "positive"),
+        ] {
+            let error = TrainConfig::from_toml(&base, &trunk(blocks), "run.toml").unwrap_err();
+            assert_eq!(error.field, "network.trunk", "{blocks}");
+            assert!(error.message.contains(why), "{blocks}: {error}");
+        }
+    }
 }
