@@ -218,11 +218,17 @@ impl Learner {
         // a' in s' by the greedy rule (chosen by the online network in double DQN, by the
         // target in plain DQN; valued by the target): q'_d and m'_d.
         let next: Vec<Greedy> = StepTimes::time(&mut times.targets, || {
-            let evaluator = self.target.forward(next_states.clone()).rows();
-            let chooser = if self.config.double_dqn {
-                self.online.valid().forward(next_states).rows()
+            // The two networks' passes side by side: much of a small network's pass is
+            // one-thread bookkeeping that the other core can overlap.
+            let (evaluator, chooser) = if self.config.double_dqn {
+                let online = self.online.valid();
+                rayon::join(
+                    || self.target.forward(next_states.clone()).rows(),
+                    || online.forward(next_states.clone()).rows(),
+                )
             } else {
-                evaluator.clone()
+                let evaluator = self.target.forward(next_states).rows();
+                (evaluator.clone(), evaluator)
             };
             batch
                 .iter()
