@@ -17,7 +17,7 @@ use skirmish::files::read_json;
 
 use super::{Context, at_least_one, progress_bar, threads};
 
-/// What `cargo run --release` trains: about 10 minutes on a 2-core laptop CPU.
+/// What `cargo run --release` trains: about 4 minutes on the 2-core machine.
 const DEFAULT_STEPS: u64 = 60_000;
 
 /// `cargo run --release` trains this many learners side by side: one per core of the
@@ -34,7 +34,7 @@ pub struct TrainArgs {
     steps: u64,
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Network and hyperparameter preset: reference (GPU), cpu, tiny.
+    /// Network and hyperparameter preset: reference (GPU), cpu (12x12), cpu84 (84x84), tiny.
     #[arg(long, default_value = "cpu")]
     preset: String,
     /// TOML file of values laid over the preset (any key of a run's config.toml `train`).
