@@ -1,7 +1,7 @@
 //! The network's "same" convolutions (stride 1, odd square kernels, bias, optionally
 //! ReLU) on burn Flex, forward and backward, as burn's backend extension
 //! (`#[backend_extension]`). Flex has no convolution backward of its own: burn's generic
-//! one builds per-pixel buffers and runs 3-10x below the machine's matrix speed at the
+//! one builds per-pixel buffers and runs far below the machine's matrix speed at the
 //! sizes these networks use (docs/results.md, "Training speed"). Here each image is one
 //! im2col and one `gemm` product per pass, images in parallel, buffers reused per thread,
 //! and every sum in a fixed order, so results do not depend on the thread count. Other
@@ -27,7 +27,7 @@ use rayon::prelude::*;
 #[backend_extension(Flex, Autodiff)]
 pub trait ConvKernels: Backend {
     /// `[B, C, H, W]` through `[F, C, K, K]` weights and `[F]` biases, stride 1, padded by
-    /// K / 2: `[B, F, H, W]`, through a ReLU when `relu`.
+    /// K / 2: `[B, F, H, W]`, through a ReLU when `apply_relu`.
     fn conv_same(
         x: FloatTensor<Self>,
         weight: FloatTensor<Self>,
@@ -36,7 +36,8 @@ pub trait ConvKernels: Backend {
     ) -> FloatTensor<Self>;
 }
 
-/// `conv`'s output on `x` (a "same" convolution with bias), through a ReLU when `relu`:
+/// `conv`'s output on `x` (a "same" convolution with bias), through a ReLU when
+/// `apply_relu`:
 /// this module's kernels on the CPU, burn's convolution elsewhere.
 pub(crate) fn conv_same(conv: &Conv2d, x: Tensor<4>, apply_relu: bool) -> Tensor<4> {
     let bias = conv.bias.as_ref().map(|b| b.val());
@@ -140,11 +141,11 @@ impl Shape {
         let pad = k / 2;
         for (tap, rows) in cols.chunks_mut(h * w).enumerate() {
             let (c, ky, kx) = (tap / (k * k), tap / k % k, tap % k);
-            let lo = pad.saturating_sub(kx);
+            let lo = pad.saturating_sub(kx).min(w);
             let hi = (w + pad).saturating_sub(kx).min(w).max(lo);
             for (oy, row) in rows.chunks_mut(w).enumerate() {
                 let iy = oy + ky;
-                if iy < pad || iy - pad >= h {
+                if iy < pad || iy - pad >= h || lo == hi {
                     row.fill(0.0);
                     continue;
                 }
@@ -489,7 +490,7 @@ mod tests {
         [values(y.inner()), grad(&x), grad(&w), grad(&b)]
     }
 
-    const SHAPES: [(usize, usize, usize, usize, usize, usize); 6] = [
+    const SHAPES: [(usize, usize, usize, usize, usize, usize); 7] = [
         // batch, channels, height, width, filters, kernel: odd and uneven sizes, every
         // kernel the presets use (1, 3, 5, 7), kernels wider than the image.
         (2, 3, 5, 7, 4, 3),
@@ -497,6 +498,7 @@ mod tests {
         (1, 4, 8, 8, 3, 1),
         (2, 6, 11, 11, 8, 7),
         (4, 5, 3, 4, 2, 7),
+        (2, 3, 2, 2, 3, 7),
         (2, 16, 21, 21, 16, 3),
     ];
 

@@ -42,11 +42,12 @@ impl ConvUnit {
     }
 }
 
-/// `conv` applied to `x`, through a ReLU when `apply_relu`. A convolution whose kernel is its stride (every 1x1 one, and a
-/// patchifying first block, whose input arrives cut into patches: `InputSpec::patch`) is
-/// one matrix product per image, [F, C k k] weights times [C k k, pixels] inputs: on burn
-/// Flex several times faster than its convolution, whose backward builds per-pixel
-/// buffers, with the same parameters and the same sums.
+/// `conv` applied to `x`, through a ReLU when `apply_relu`. A convolution whose kernel
+/// is its stride (every 1x1 one, and a patchifying first block, whose input arrives cut
+/// into patches: `InputSpec::patch`) is one matrix product per image, [F, C k k] weights
+/// times [C k k, pixels] inputs: on burn Flex several times faster than its convolution,
+/// whose backward builds per-pixel buffers, with the same parameters and sums. The
+/// others are "same" convolutions (`conv_kernel`).
 fn convolve(conv: &Conv2d, x: Tensor<4>, apply_relu: bool) -> Tensor<4> {
     let pointwise = conv.stride == conv.kernel_size
         && conv.dilation == [1, 1]
@@ -156,22 +157,16 @@ impl ScreenBranch {
             return coarse.flatten(2, 3);
         };
         let [batch, outputs, size, _] = coarse.dims();
-        let pixels = outputs * size * size;
         let [heads, channels, ..] = skip.weight.dims();
+        let screen = outputs / heads * size * size;
         // Coarse channel (h, dy, dx) at coarse pixel p is head h at patch position
-        // (dy, dx, p), and so is input channel (c, dy, dx): both are already in order.
-        let coarse = coarse.reshape([batch, heads, pixels / heads]);
-        let per_pixel = input.clone().reshape([batch, channels, pixels / heads]);
-        let fine = skip
-            .weight
-            .val()
-            .reshape([1, heads, channels])
-            .matmul(per_pixel);
-        let bias = skip.bias.as_ref().map(|b| b.val().reshape([1, heads, 1]));
-        match bias {
-            Some(bias) => coarse + fine + bias,
-            None => coarse + fine,
-        }
+        // (dy, dx, p), and so is input channel (c, dy, dx): both are already in order, and
+        // the skip is a 1x1 convolution over the input's f f stacked coarse pictures.
+        let stacked = input
+            .clone()
+            .reshape([batch, channels, screen / size, size]);
+        let fine = convolve(skip, stacked, false).reshape([batch, heads, screen]);
+        coarse.reshape([batch, heads, screen]) + fine
     }
 }
 
