@@ -48,29 +48,16 @@ impl StepTimes {
 
     /// Each part's time from `earlier` to `self`.
     pub fn since(&self, earlier: &StepTimes) -> StepTimes {
-        let mut parts = self.parts().map(|(_, d)| d);
-        for (d, (_, e)) in parts.iter_mut().zip(earlier.parts()) {
-            *d = d.saturating_sub(e);
-        }
-        let [
-            acting,
-            env,
-            replay,
-            inputs,
-            targets,
-            forward,
-            backward,
-            optimiser,
-        ] = parts;
+        let d = |now: Duration, then: Duration| now.saturating_sub(then);
         StepTimes {
-            acting,
-            env,
-            replay,
-            inputs,
-            targets,
-            forward,
-            backward,
-            optimiser,
+            acting: d(self.acting, earlier.acting),
+            env: d(self.env, earlier.env),
+            replay: d(self.replay, earlier.replay),
+            inputs: d(self.inputs, earlier.inputs),
+            targets: d(self.targets, earlier.targets),
+            forward: d(self.forward, earlier.forward),
+            backward: d(self.backward, earlier.backward),
+            optimiser: d(self.optimiser, earlier.optimiser),
         }
     }
 }
