@@ -41,6 +41,17 @@ impl Scripted {
         }
     }
 
+    /// The player of a name, in any case (`"awn"`, `"AWN"`).
+    pub fn from_name(name: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|s| s.name().eq_ignore_ascii_case(name))
+            .ok_or_else(|| {
+                let known: Vec<&str> = Self::ALL.iter().map(|s| s.name()).collect();
+                format!("unknown player {name:?} (known: {})", known.join(", "))
+            })
+    }
+
     pub fn player(self, seed: u64) -> Box<dyn Player> {
         Box::new(ScriptedPlayer {
             kind: self,

@@ -14,10 +14,12 @@ SELECT_ARMY = [f.name for f in skirmish.FUNCTIONS].index("select_army")
 
 
 @pytest.mark.parametrize("scenario", ["8m", "4s", "4z", "4-32m"])
-def test_check_env_passes(scenario):
-    # check_env steps with sampled actions, unavailable functions among them: "no_op" mode.
-    env = gymnasium.make(f"skirmish/{scenario}-v0", seed=1, invalid_action="no_op",
-                         render_mode="rgb_array").unwrapped
+def test_check_env_passes_with_default_arguments(scenario):
+    # check_env steps with sampled actions, unavailable functions among them: the default
+    # replaces those by no_op.
+    check_env(skirmish.SkirmishEnv(scenario))
+    check_env(gymnasium.make(f"skirmish/{scenario}-v0").unwrapped)
+    env = gymnasium.make(f"skirmish/{scenario}-v0", render_mode="rgb_array").unwrapped
     assert isinstance(env, skirmish.SkirmishEnv)
     check_env(env, skip_render_check=False)
 
@@ -95,12 +97,20 @@ def test_overrides_and_render():
     assert env.action_space["screen"].nvec.tolist() == [32, 32]
 
 
-def test_invalid_action_as_no_op_is_flagged():
-    env = skirmish.SkirmishEnv("8m", seed=0, invalid_action="no_op")
+def test_an_invalid_action_plays_no_op_by_default_and_is_flagged():
+    env = skirmish.SkirmishEnv("8m", seed=0)
     obs, _ = env.reset()
     obs2, reward, terminated, truncated, info = env.step({"function": ATTACK, "screen": (3, 3)})
     assert "attack_screen (12) is not available" in info["invalid_action"]
     assert obs2["game_loop"][0] == env.step_mul
+    # The same as stepping no_op.
+    twin = skirmish.SkirmishEnv("8m", seed=0)
+    twin.reset()
+    obs3, reward3, *_, info3 = twin.step({"function": 0})
+    assert np.array_equal(obs2["feature_screen"], obs3["feature_screen"]) and reward == reward3
+    assert "invalid_action" not in info3
+    with pytest.raises(ValueError, match="invalid_action must be one of"):
+        skirmish.SkirmishEnv("8m", invalid_action="ignore")
 
 
 def test_gymnasium_make():

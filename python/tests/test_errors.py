@@ -52,7 +52,7 @@ def test_bad_overrides():
 
 
 def test_invalid_actions_change_nothing():
-    env = skirmish.SkirmishEnv("8m", seed=0)
+    env = skirmish.SkirmishEnv("8m", seed=0, invalid_action="raise")
     obs, _ = env.reset()
     with pytest.raises(ValueError, match=r"attack_screen \(12\) is not available now \(available: no_op \(0\), select_rect \(3\), select_army \(7\)\)"):
         env.step({"function": ATTACK, "screen": (10, 10)})
@@ -72,14 +72,14 @@ def test_invalid_actions_change_nothing():
         env.step([1, 2, 3])
     # Nothing changed: the next valid step is the env's first.
     obs2, *_ = env.step({"function": 0})
-    fresh = skirmish.SkirmishEnv("8m", seed=0)
+    fresh = skirmish.SkirmishEnv("8m", seed=0, invalid_action="raise")
     fresh.reset()
     obs3, *_ = fresh.step({"function": 0})
     assert np.array_equal(obs2["feature_screen"], obs3["feature_screen"])
 
 
 def test_vec_env_bad_actions():
-    envs = skirmish.VecEnv("8m", num_envs=3, seed=0)
+    envs = skirmish.VecEnv("8m", num_envs=3, seed=0, invalid_action="raise")
     envs.reset()
     with pytest.raises(ValueError, match=r"shape \(3, 5\)"):
         envs.step(np.zeros((2, 5), dtype=np.int64))

@@ -114,3 +114,52 @@ def test_the_gil_is_released_while_envs_step():
     during = sum(any(start < t < end for start, end in windows) for t in ticks)
     # With the GIL held the counter could not run at all during the steps.
     assert during > 1000, (during, stepping, len(windows))
+
+
+def test_an_invalid_action_plays_no_op_by_default_and_is_flagged():
+    envs = skirmish.VecEnv("8m", num_envs=3, seed=0)
+    twins = skirmish.VecEnv("8m", num_envs=3, seed=0)
+    envs.reset()
+    twins.reset()
+    actions = np.zeros((3, 5), dtype=np.int64)
+    actions[1, 0] = ATTACK  # nothing is selected yet: unavailable
+    obs, rewards, _, _, info = envs.step(actions)
+    assert info["_invalid_action"].tolist() == [False, True, False]
+    assert "attack_screen (12) is not available" in info["invalid_action"][1]
+    twin_obs, twin_rewards, _, _, twin_info = twins.step(np.zeros((3, 5), dtype=np.int64))
+    assert np.array_equal(obs["feature_screen"], twin_obs["feature_screen"])
+    assert np.array_equal(rewards, twin_rewards) and "invalid_action" not in twin_info
+
+
+def test_check_vector_env_passes_with_default_arguments():
+    # Sampled batched actions, unavailable functions among them, all step.
+    envs = gymnasium.make_vec("skirmish/4m-v0", num_envs=3)
+    envs.reset(seed=0)
+    for _ in range(40):
+        obs, *_ = envs.step(envs.action_space.sample())
+        assert envs.observation_space.contains(obs)
+    envs.close()
+
+
+def test_stacked_screens_are_recycled_without_aliasing():
+    # Each step's screen is a buffer of its own while held; one let go is reused later.
+    envs = skirmish.VecEnv("4m", num_envs=2, seed=0)
+    obs, _ = envs.reset(seed=0)
+    held = [obs["feature_screen"]]
+    copies = [obs["feature_screen"].copy()]
+    actions = np.full((2, 5), 0, dtype=np.int64)
+    actions[:, 0] = SELECT_ARMY
+    for _ in range(6):
+        obs, *_ = envs.step(actions)
+        held.append(obs["feature_screen"])
+        copies.append(obs["feature_screen"].copy())
+    for array, copy in zip(held, copies):
+        assert np.array_equal(array, copy)
+    del held, obs
+    for _ in range(6):
+        obs, *_ = envs.step(actions)
+    single = skirmish.SkirmishEnv("4m", seed=skirmish.env_seed(0, 1))
+    single.reset()
+    for _ in range(12):
+        single_obs, *_ = single.step({"function": SELECT_ARMY})
+    assert np.array_equal(obs["feature_screen"][1], single_obs["feature_screen"])

@@ -47,6 +47,16 @@ impl FunctionId {
         }
     }
 
+    /// PySC2's own name (`actions.FUNCTIONS.Attack_screen`): [`name`](Self::name) is the
+    /// lower-case form the rest of this crate writes.
+    pub fn pysc2_name(self) -> &'static str {
+        match self {
+            FunctionId::AttackScreen => "Attack_screen",
+            FunctionId::MoveScreen => "Move_screen",
+            other => other.name(),
+        }
+    }
+
     /// How many screen points the function takes (screen, then screen2).
     pub fn points(self) -> usize {
         match self {

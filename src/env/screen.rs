@@ -32,6 +32,20 @@ impl Layer {
         Layer::UnitType,
         Layer::Buffs,
     ];
+
+    /// PySC2's name of the layer (`features.SCREEN_FEATURES`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Layer::PlayerRelative => "player_relative",
+            Layer::Selected => "selected",
+            Layer::UnitHitPoints => "unit_hit_points",
+            Layer::UnitHitPointsRatio => "unit_hit_points_ratio",
+            Layer::UnitShields => "unit_shields",
+            Layer::UnitShieldsRatio => "unit_shields_ratio",
+            Layer::UnitType => "unit_type",
+            Layer::Buffs => "buffs",
+        }
+    }
 }
 
 pub const PLAYER_SELF: u16 = 1;

@@ -18,29 +18,33 @@ pub fn env_seed(seed: u64, index: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-fn thread_pool(threads: usize) -> rayon::ThreadPool {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads.max(1))
-        .build()
-        .expect("a rayon thread pool")
+fn thread_pool(threads: usize) -> Option<rayon::ThreadPool> {
+    (threads > 1).then(|| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("a rayon thread pool")
+    })
 }
 
 /// Environments stepped together on a rayon pool of `threads` threads. Each env is
-/// independent, so results do not depend on the thread count.
+/// independent, so results do not depend on the thread count. With one thread they step
+/// on the caller's thread: handing each call to a pool thread and back costs more than
+/// the 16-env step it carries (about 150 us a call here, measured from Python).
 pub struct VecEnv {
     envs: Vec<Env>,
-    pool: rayon::ThreadPool,
+    /// `None` for one thread.
+    pool: Option<rayon::ThreadPool>,
 }
 
 impl VecEnv {
     pub fn new(scenario: &Scenario, count: usize, seed: u64, threads: usize) -> Self {
+        let make = |i: usize| Env::new(scenario.clone(), env_seed(seed, i as u64));
         let pool = thread_pool(threads);
-        let envs = pool.install(|| {
-            (0..count)
-                .into_par_iter()
-                .map(|i| Env::new(scenario.clone(), env_seed(seed, i as u64)))
-                .collect()
-        });
+        let envs = match &pool {
+            Some(pool) => pool.install(|| (0..count).into_par_iter().map(make).collect()),
+            None => (0..count).map(make).collect(),
+        };
         Self { envs, pool }
     }
 
@@ -69,31 +73,32 @@ impl VecEnv {
     }
 
     pub fn reset(&mut self) -> Vec<TimeStep> {
-        let envs = &mut self.envs;
-        self.pool
-            .install(|| envs.par_iter_mut().map(Env::reset).collect())
+        self.run(|_, env| env.reset())
     }
 
     /// Steps env i with `actions[i]`.
     pub fn step(&mut self, actions: &[Action]) -> Vec<Result<TimeStep, ActionError>> {
         assert_eq!(actions.len(), self.envs.len(), "one action per environment");
-        let envs = &mut self.envs;
-        self.pool.install(|| {
-            envs.par_iter_mut()
-                .zip(actions)
-                .map(|(env, action)| env.step(action))
-                .collect()
-        })
+        self.run(|i, env| env.step(&actions[i]))
     }
 
-    /// Runs `work` on every env in parallel (e.g. whole episodes with a player each).
+    /// Runs `work` on every env in parallel (e.g. whole episodes with a player each). The
+    /// rayon work `work` itself starts runs on this pool, or with one thread, on the
+    /// caller's.
     pub fn run<R: Send>(&mut self, work: impl Fn(usize, &mut Env) -> R + Sync) -> Vec<R> {
         let envs = &mut self.envs;
-        self.pool.install(|| {
-            envs.par_iter_mut()
+        match &self.pool {
+            Some(pool) => pool.install(|| {
+                envs.par_iter_mut()
+                    .enumerate()
+                    .map(|(i, env)| work(i, env))
+                    .collect()
+            }),
+            None => envs
+                .iter_mut()
                 .enumerate()
                 .map(|(i, env)| work(i, env))
-                .collect()
-        })
+                .collect(),
+        }
     }
 }

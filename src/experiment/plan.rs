@@ -224,10 +224,19 @@ impl Plan {
                 }
             }
         }
-        // Stable sort: waves in order, declaration order within a wave.
+        // Stable sort: waves in order; within a wave the trainings by seed, so that the
+        // runs' replicates interleave and an experiment cut short has every run's first
+        // seeds; then the other jobs in declaration order.
         let order: Vec<usize> = {
             let mut order: Vec<usize> = (0..plan.jobs.len()).collect();
-            order.sort_by_key(|&i| plan.jobs[i].wave);
+            order.sort_by_key(|&i| {
+                let job = &plan.jobs[i];
+                let seed = match &job.kind {
+                    JobKind::Train(train) => train.seed,
+                    _ => u64::MAX,
+                };
+                (job.wave, seed)
+            });
             order
         };
         let position: Vec<usize> = {
@@ -404,5 +413,64 @@ impl Plan {
             previous = Some((group.models.clone(), select));
             self.groups.push(group);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_runs_replicates_interleave_so_a_cut_short_experiment_has_every_run_s_first_seeds() {
+        let text = r#"
+name = "interleave"
+[[run]]
+name = "a"
+scenarios = ["4m"]
+steps = 100
+replicates = 2
+[[run]]
+name = "b"
+scenarios = ["4m"]
+steps = 100
+replicates = 2
+[[run]]
+name = "c"
+scenarios = ["4m"]
+steps = 100
+replicates = 2
+init_from = "a"
+[[evaluation]]
+name = "4m"
+scenarios = ["4m"]
+episodes = 10
+"#;
+        let experiment = ExperimentFile::parse("interleave.toml", text).unwrap();
+        let plan = Plan::new(
+            experiment,
+            "x.toml".into(),
+            "out".into(),
+            Overrides::default(),
+        );
+        let ids: Vec<&str> = plan.jobs.iter().map(|j| j.id.as_str()).collect();
+        assert_eq!(
+            &ids[..4],
+            [
+                "train/a/seed0",
+                "train/b/seed0",
+                "train/a/seed1",
+                "train/b/seed1"
+            ]
+        );
+        // Every job still comes after what it waits for.
+        for (i, job) in plan.jobs.iter().enumerate() {
+            assert!(
+                job.after.iter().all(|&a| a < i),
+                "{} before its inputs",
+                job.id
+            );
+        }
+        // The scripted players' evaluations wait for nothing: wave 0, after its trainings.
+        assert_eq!(&ids[4..6], ["eval/4m/scripted/NA", "eval/4m/scripted/R"]);
     }
 }

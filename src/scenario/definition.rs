@@ -245,6 +245,41 @@ pub enum RewardFormula {
     WinLoss,
 }
 
+impl RewardFormula {
+    pub const ALL: [RewardFormula; 5] = [
+        RewardFormula::Ltd2OnDamage,
+        RewardFormula::Ltd2,
+        RewardFormula::Ltd,
+        RewardFormula::Ltd2Health,
+        RewardFormula::WinLoss,
+    ];
+
+    /// The name scenario files and the Python package use.
+    pub fn name(self) -> &'static str {
+        match self {
+            RewardFormula::Ltd2 => "ltd2",
+            RewardFormula::Ltd => "ltd",
+            RewardFormula::Ltd2Health => "ltd2_health",
+            RewardFormula::Ltd2OnDamage => "ltd2_on_damage",
+            RewardFormula::WinLoss => "win_loss",
+        }
+    }
+}
+
+impl std::str::FromStr for RewardFormula {
+    type Err = String;
+
+    fn from_str(name: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|f| f.name() == name)
+            .ok_or_else(|| {
+                let known: Vec<&str> = Self::ALL.iter().map(|f| f.name()).collect();
+                format!("unknown reward {name:?} (known: {})", known.join(", "))
+            })
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct RewardConfig {
     pub formula: RewardFormula,
@@ -263,7 +298,47 @@ pub struct FeatureConfig {
 /// timers count 16 game loops a game second; "faster" speed plays 22.4 loops a real second.
 pub const GAME_LOOPS_PER_GAME_SECOND: f32 = 16.0;
 
+/// The values a scenario's `screen_size` (pixels a side) and `step_mul` (game loops an
+/// agent step) may take, in a file or as an override.
+pub const SCREEN_SIZES: std::ops::RangeInclusive<u32> = 8..=1024;
+pub const STEP_MULS: std::ops::RangeInclusive<u32> = 1..=10_000;
+
+/// Values laid over a scenario's own (the Python constructors' `screen_size`, `step_mul`
+/// and `reward`); `None` keeps the scenario's.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Overrides {
+    pub screen_size: Option<u32>,
+    pub step_mul: Option<u32>,
+    pub reward: Option<RewardFormula>,
+}
+
 impl Scenario {
+    /// The scenario with `overrides` laid over it, checked against the bounds a scenario
+    /// file's fields have.
+    pub fn with_overrides(mut self, overrides: &Overrides) -> Result<Self, String> {
+        let within = |value: u32, range: &std::ops::RangeInclusive<u32>, field: &str| {
+            if range.contains(&value) {
+                Ok(value)
+            } else {
+                Err(format!(
+                    "{field} {value} is out of range ({} to {})",
+                    range.start(),
+                    range.end()
+                ))
+            }
+        };
+        if let Some(size) = overrides.screen_size {
+            self.screen_size = within(size, &SCREEN_SIZES, "screen_size")?;
+        }
+        if let Some(step_mul) = overrides.step_mul {
+            self.step_mul = within(step_mul, &STEP_MULS, "step_mul")?;
+        }
+        if let Some(formula) = overrides.reward {
+            self.reward.formula = formula;
+        }
+        Ok(self)
+    }
+
     /// The game loops an episode may last.
     pub fn time_limit_loops(&self) -> u32 {
         if self.mechanics.game_time {

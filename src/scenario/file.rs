@@ -145,11 +145,11 @@ fn integer_in(
     source: &Source,
     v: &Spanned<i64>,
     field: &str,
-    lo: i64,
-    hi: i64,
+    range: &std::ops::RangeInclusive<u32>,
 ) -> Result<u32, AssetError> {
     let x = *v.get_ref();
-    if (lo..=hi).contains(&x) {
+    let (lo, hi) = (*range.start(), *range.end());
+    if (i64::from(lo)..=i64::from(hi)).contains(&x) {
         Ok(x as u32)
     } else {
         Err(source.error(
@@ -203,8 +203,7 @@ impl ScenarioFile {
                 source,
                 loops,
                 "time_limit_loops",
-                1,
-                MAX_TIME_LIMIT_LOOPS.into(),
+                &(1..=MAX_TIME_LIMIT_LOOPS),
             ),
             (Some(_), Some(loops)) => Err(source.error(
                 loops.span(),
@@ -420,14 +419,13 @@ impl ScenarioFile {
                 .camera_width
                 .as_ref()
                 .map_or(Ok(24.0), |v| check.positive(v, "camera_width"))?,
-            screen_size: self
-                .screen_size
-                .as_ref()
-                .map_or(Ok(84), |v| integer_in(source, v, "screen_size", 8, 1024))?,
+            screen_size: self.screen_size.as_ref().map_or(Ok(84), |v| {
+                integer_in(source, v, "screen_size", &SCREEN_SIZES)
+            })?,
             step_mul: self
                 .step_mul
                 .as_ref()
-                .map_or(Ok(8), |v| integer_in(source, v, "step_mul", 1, 10_000))?,
+                .map_or(Ok(8), |v| integer_in(source, v, "step_mul", &STEP_MULS))?,
             time_limit,
             camera_offset,
             player,

@@ -13,7 +13,8 @@ mod unit_types;
 
 pub use definition::{
     Army, Count, FeatureConfig, GAME_LOOPS_PER_GAME_SECOND, Mechanic, Mechanics, Opening,
-    OpeningTarget, RewardConfig, RewardFormula, Scenario, SpawnBox, SpawnConfig,
+    OpeningTarget, Overrides, RewardConfig, RewardFormula, SCREEN_SIZES, STEP_MULS, Scenario,
+    SpawnBox, SpawnConfig,
 };
 pub use shipped::{SHIPPED_SCENARIOS, expand_all, resolve_scenario};
 pub use source::AssetError;

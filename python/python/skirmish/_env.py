@@ -23,7 +23,7 @@ class Function(NamedTuple):
 #: The functions, in the order of the available-actions mask and of the ``function``
 #: action (an index into this list): no_op 0, select_rect 3, select_army 7,
 #: attack_screen 12, move_screen 331 (PySC2's ids).
-FUNCTIONS: list[Function] = [Function(*f) for f in _native.functions()]
+FUNCTIONS: list[Function] = [Function(id, name, points) for id, name, points, _ in _native.functions()]
 #: The feature layers of ``feature_screen``, in order (PySC2's names and values).
 LAYERS: list[str] = list(_native.layers())
 
@@ -32,7 +32,7 @@ _ID_OF_INDEX = [f.id for f in FUNCTIONS]
 _POINTS = [f.points for f in FUNCTIONS]
 _INDEX_OF_ID = {f.id: i for i, f in enumerate(FUNCTIONS)}
 _COUNT_HIGH = 2**31 - 1
-_INVALID = ("raise", "no_op")
+_INVALID = ("no_op", "raise")
 
 
 def load_scenario(scenario, unit_types=None, screen_size=None, step_mul=None, reward=None):
@@ -64,15 +64,6 @@ def action_space(size: int) -> spaces.Dict:
             "screen2": spaces.MultiDiscrete([size, size]),
         }
     )
-
-
-_KEYS = ("feature_screen", "available_actions", "game_loop", "own_units", "enemy_units")
-
-
-def make_observation(native: tuple) -> dict[str, np.ndarray]:
-    """The observation dict from the native tuple of arrays (one observation, or a stacked
-    batch: the arrays come from Rust in the observation space's dtypes and shapes)."""
-    return dict(zip(_KEYS, native))
 
 
 def flat_action(action: Any) -> tuple[int, tuple | None, tuple | None]:
@@ -177,9 +168,11 @@ class SkirmishEnv(gym.Env):
             ``ltd``, ``ltd2_health``, ``win_loss``.
         unit_types: a unit types file in place of the shipped one.
         render_mode: ``None`` or ``"rgb_array"``.
-        invalid_action: ``"raise"`` (an unavailable function or a bad point raises
-            ``ValueError`` and changes nothing) or ``"no_op"`` (it is replaced by no_op and
-            ``info["invalid_action"]`` holds the error message).
+        invalid_action: ``"no_op"`` (the default: an unavailable function, a point off
+            the screen or an unknown function id is replaced by no_op and
+            ``info["invalid_action"]`` holds the reason, so that every element of
+            ``action_space`` steps, as Gymnasium's contract has it) or ``"raise"`` (it
+            raises ``ValueError`` and changes nothing).
 
     ``step`` returns ``(obs, reward, terminated, truncated, info)``: ``terminated`` when a
     side has no units left, ``truncated`` at the scenario's time limit (both sides
@@ -198,7 +191,7 @@ class SkirmishEnv(gym.Env):
         reward: str | None = None,
         unit_types: str | None = None,
         render_mode: str | None = None,
-        invalid_action: str = "raise",
+        invalid_action: str = "no_op",
     ):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', not {render_mode!r}")
@@ -223,28 +216,18 @@ class SkirmishEnv(gym.Env):
         super().reset(seed=seed)
         if options:
             raise ValueError(f"SkirmishEnv.reset takes no options, got {sorted(options)}")
-        self._obs = make_observation(self._native.reset(seed))
+        self._obs, info = self._native.reset(seed)
         self._needs_reset = False
-        return self._obs, {"action_mask": action_mask(self._obs["available_actions"])}
+        return self._obs, info
 
     def step(self, action):
         if self._needs_reset:
             raise RuntimeError("call reset() before step() (and after an episode ends)")
         function_id, screen, screen2 = flat_action(action)
-        info: dict[str, Any] = {}
-        try:
-            native, reward, last, truncated, outcome = self._native.step(function_id, screen, screen2)
-        except ValueError as error:
-            if self.invalid_action == "raise":
-                raise
-            info["invalid_action"] = str(error)
-            native, reward, last, truncated, outcome = self._native.step(0)
-        self._obs = make_observation(native)
-        info["action_mask"] = action_mask(self._obs["available_actions"])
-        if last:
-            info["outcome"] = outcome
-            self._needs_reset = True
-        return self._obs, float(reward), bool(last and not truncated), bool(truncated), info
+        replace = self.invalid_action == "no_op"
+        self._obs, reward, terminated, truncated, info = self._native.step(function_id, screen, screen2, replace)
+        self._needs_reset = terminated or truncated
+        return self._obs, reward, terminated, truncated, info
 
     def action_masks(self) -> np.ndarray:
         """The available functions of the current observation (MaskablePPO's hook)."""

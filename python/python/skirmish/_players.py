@@ -7,7 +7,7 @@ from typing import Any, Callable
 import numpy as np
 
 from . import _native
-from ._env import _INDEX_OF_ID, flat_action, load_scenario, make_observation
+from ._env import _INDEX_OF_ID, flat_action, load_scenario
 
 
 class ScriptedPlayer:
@@ -65,8 +65,8 @@ def evaluate(
     if not callable(player):
         raise ValueError("player must be a scripted player's name or a callable")
 
-    def native_player(*native_obs) -> list[int]:
-        function_id, screen, screen2 = flat_action(player(make_observation(native_obs)))
+    def native_player(obs: dict[str, np.ndarray]) -> list[int]:
+        function_id, screen, screen2 = flat_action(player(obs))
         index = _INDEX_OF_ID.get(function_id)
         if index is None:
             raise ValueError(f"unknown function id {function_id}")

@@ -9,9 +9,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _native
-from ._env import _IDS, FUNCTIONS, action_space, load_scenario, make_observation, observation_space
-
-_OUTCOMES = np.array(["", "win", "draw", "loss"])
+from ._env import _IDS, _INVALID, FUNCTIONS, action_space, load_scenario, observation_space
 
 
 class VecEnv(VectorEnv):
@@ -25,8 +23,11 @@ class VecEnv(VectorEnv):
     function index, x, y, x2, y2. An env whose episode ends is reset in the same step
     (``AutoresetMode.SAME_STEP``): its last observation is in ``info["final_obs"]`` and
     its outcome in ``info["outcome"]`` (with the ``_final_obs`` and ``_outcome`` masks).
-    ``info["action_mask"]`` is the ``(N, 5)`` function mask. An invalid action raises
-    ``ValueError`` naming the env, before any env steps.
+    ``info["action_mask"]`` is the ``(N, 5)`` function mask. An invalid action (an
+    unavailable function, a point off the screen) is replaced by no_op, the reason in
+    ``info["invalid_action"][i]`` (mask ``_invalid_action``); with
+    ``invalid_action="raise"`` it raises ``ValueError`` naming the env, before any env
+    steps.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
@@ -41,12 +42,16 @@ class VecEnv(VectorEnv):
         step_mul: int | None = None,
         reward: str | None = None,
         unit_types: str | None = None,
+        invalid_action: str = "no_op",
         **ignored: Any,
     ):
         # gymnasium.make_vec passes the registration's kwargs; render_mode has no batch form.
         unknown = set(ignored) - {"render_mode", "max_episode_steps"}
         if unknown:
             raise TypeError(f"VecEnv got unexpected arguments {sorted(unknown)}")
+        if invalid_action not in _INVALID:
+            raise ValueError(f"invalid_action must be one of {_INVALID}, not {invalid_action!r}")
+        self.invalid_action = invalid_action
         spec = load_scenario(scenario, unit_types, screen_size, step_mul, reward)
         self._native = _native.VecEnv(spec, int(num_envs), int(seed), int(threads))
         info = spec.info()
@@ -67,28 +72,14 @@ class VecEnv(VectorEnv):
             raise ValueError("VecEnv.reset takes one seed (env i gets env_seed(seed, i))")
         if seed is not None:
             self._np_random, self._np_random_seed = np.random.default_rng(seed), seed
-        obs = make_observation(self._native.reset(seed))
+        obs, info = self._native.reset(seed)
         self._started = True
-        return obs, {"action_mask": obs["available_actions"].astype(bool)}
+        return obs, info
 
     def step(self, actions):
         if not self._started:
             raise RuntimeError("call reset() before step()")
-        rows = self._rows(actions)
-        native, rewards, terminated, truncated, outcomes, finals = self._native.step(rows)
-        obs = make_observation(native)
-        info: dict[str, Any] = {"action_mask": obs["available_actions"].astype(bool)}
-        if finals is not None:
-            done = terminated | truncated
-            final = make_observation(finals)
-            final_obs = np.full(self.num_envs, None, dtype=object)
-            for i in np.flatnonzero(done):
-                final_obs[i] = {key: value[i] for key, value in final.items()}
-            info["final_obs"] = final_obs
-            info["_final_obs"] = done
-            info["outcome"] = _OUTCOMES[outcomes]
-            info["_outcome"] = done
-        return obs, rewards.astype(np.float64), terminated, truncated, info
+        return self._native.step(self._rows(actions), self.invalid_action == "no_op")
 
     def _rows(self, actions) -> np.ndarray:
         """The ``(N, 5)`` int64 array of PySC2 function id, x, y, x2, y2."""

@@ -7,8 +7,9 @@ Measures, on one scenario (8m at its 84x84 screen by default):
    then attack_screen at a random pixel), observations converted to numpy each step;
 3. a :class:`~skirmish.VecEnv` of 16 envs on 1 and on 2 threads, the same policy batched.
 
-and prints agent steps/s, Python's share of Rust's and the 2-thread / 1-thread ratio:
-the medians over rounds of the four, interleaved, since the machine's speed drifts.
+and prints agent steps/s, the single env's and the 1-thread VecEnv's share of Rust's (per
+env) and the 2-thread / 1-thread ratio: the medians over rounds of the four, interleaved,
+since the machine's speed drifts.
 """
 
 from __future__ import annotations
@@ -79,31 +80,40 @@ def main(argv: list[str] | None = None) -> dict:
         python = bench_single(args.scenario, args.seconds)
         vec1 = bench_vec(args.scenario, args.envs, 1, args.seconds)
         vec2 = bench_vec(args.scenario, args.envs, 2, args.seconds)
-        rounds.append((rust, python, vec1, vec2, python / rust, vec2 / vec1))
-    rust, python, vec1, vec2, share, scaling = (float(np.median(column)) for column in zip(*rounds))
+        rounds.append((rust, python, vec1, vec2, python / rust, vec1 / rust, vec2 / vec1))
+    rust, python, vec1, vec2, share, vec_share, scaling = (
+        float(np.median(column)) for column in zip(*rounds))
+
+    def spread(i: int) -> list[float]:
+        return [round(min(r[i] for r in rounds), 3), round(max(r[i] for r in rounds), 3)]
+
     report = {
         "scenario": args.scenario,
         "rounds": args.rounds,
         "rust_env_steps_per_s": round(rust, 1),
         "python_env_steps_per_s": round(python, 1),
         "python_over_rust": round(share, 3),
-        "python_over_rust_range": [round(min(r[4] for r in rounds), 3), round(max(r[4] for r in rounds), 3)],
+        "python_over_rust_range": spread(4),
         "vec_envs": args.envs,
         "vec_1_thread_steps_per_s": round(vec1, 1),
+        "vec_1_thread_over_rust": round(vec_share, 3),
+        "vec_1_thread_over_rust_range": spread(5),
         "vec_2_threads_steps_per_s": round(vec2, 1),
         "vec_2_over_1": round(scaling, 3),
-        "vec_2_over_1_range": [round(min(r[5] for r in rounds), 3), round(max(r[5] for r in rounds), 3)],
+        "vec_2_over_1_range": spread(6),
     }
     if args.json:
         print(json.dumps(report))
     else:
         low, high = report["python_over_rust_range"]
+        low1, high1 = report["vec_1_thread_over_rust_range"]
         low2, high2 = report["vec_2_over_1_range"]
         print(f"{args.scenario}: medians of {args.rounds} rounds, {args.seconds:g} s per measurement")
         print(f"  Rust Env (skirmish bench env, 1 thread): {rust:9.1f} agent steps/s")
         print(f"  SkirmishEnv from Python:                 {python:9.1f} agent steps/s"
               f" ({share:.1%} of Rust; rounds {low:.1%} - {high:.1%})")
-        print(f"  VecEnv {args.envs} envs, 1 thread:               {vec1:9.1f} agent steps/s")
+        print(f"  VecEnv {args.envs} envs, 1 thread:               {vec1:9.1f} agent steps/s"
+              f" ({vec_share:.1%} of Rust per env; rounds {low1:.1%} - {high1:.1%})")
         print(f"  VecEnv {args.envs} envs, 2 threads:              {vec2:9.1f} agent steps/s"
               f" ({scaling:.2f}x; rounds {low2:.2f} - {high2:.2f}x)")
     return report
