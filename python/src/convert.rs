@@ -64,10 +64,28 @@ pub fn action(
     })
 }
 
-/// One row of a `(N, 5)` action array, `[function id, x, y, x2, y2]`: the points the
-/// function takes are read, the others ignored.
-pub fn action_row(row: [i64; 5], size: usize) -> Result<Action> {
-    let function = function(row[0])?;
+/// The function at `index` in [`FunctionId::ALL`] (the action space's `function`).
+pub fn function_at(index: i64) -> Result<FunctionId> {
+    usize::try_from(index)
+        .ok()
+        .and_then(|i| FunctionId::ALL.get(i).copied())
+        .ok_or_else(|| {
+            let known: Vec<String> = FunctionId::ALL
+                .iter()
+                .enumerate()
+                .map(|(i, f)| format!("{i} {}", f.name()))
+                .collect();
+            Error::value(format!(
+                "function index {index} is out of range (0 to {}: {})",
+                FunctionId::ALL.len() - 1,
+                known.join(", ")
+            ))
+        })
+}
+
+/// One row of an action array, `[function, x, y, x2, y2]`: the points the function takes
+/// are read, the others ignored.
+pub fn action_row(function: FunctionId, row: [i64; 5], size: usize) -> Result<Action> {
     let p = |i: usize| (row[1 + 2 * i], row[2 + 2 * i]);
     let wanted = function.points();
     Ok(Action {

@@ -103,7 +103,7 @@ impl CallablePlayer {
                     row.len()
                 ))
             })?;
-            convert::action_row(row, obs.size)
+            convert::action_row(convert::function(row[0])?, row, obs.size)
         })
     }
 }

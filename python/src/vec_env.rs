@@ -131,8 +131,8 @@ impl PyVecEnv {
         })
     }
 
-    /// Steps env i with row i of `actions` (`int64`, `(N, 5)`: function id, x, y, x2,
-    /// y2). Every action is checked first: an invalid one raises, naming its env, and no
+    /// Steps env i with row i of `actions` (`int64`, `(N, 5)`: function index in
+    /// `functions()`, x, y, x2, y2). Every action is checked first: an invalid one raises, naming its env, and no
     /// env steps; with `replace_invalid` it becomes no_op, the reason in
     /// `info["invalid_action"][i]`. An env whose episode ends is reset at once
     /// (Gymnasium's same-step autoreset): its last observation is in
@@ -151,20 +151,24 @@ impl PyVecEnv {
             let shape = actions.shape();
             if shape != [n, 5] {
                 return Err(Error::value(format!(
-                    "actions must have shape ({n}, 5) (function id, x, y, x2, y2), not {shape:?}"
+                    "actions must have shape ({n}, 5) (function index, x, y, x2, y2), not {shape:?}"
                 )));
             }
             let view = actions.as_array();
             let mut parsed = Vec::with_capacity(n);
             let mut invalid = Vec::with_capacity(n);
             for (i, row) in view.rows().into_iter().enumerate() {
+                let in_env = |e| match e {
+                    Error::Value(message) => Error::Value(format!("env {i}: {message}")),
+                    other => other,
+                };
                 let row = [row[0], row[1], row[2], row[3], row[4]];
-                let action = convert::action_row(row, self.screen_size);
+                // An index outside the action space always raises; what the env rejects
+                // may be replaced.
+                let function = convert::function_at(row[0]).map_err(in_env)?;
+                let action = convert::action_row(function, row, self.screen_size);
                 let (action, reason) =
-                    checked(action, &envs.envs()[i], replace_invalid).map_err(|e| match e {
-                        Error::Value(message) => Error::Value(format!("env {i}: {message}")),
-                        other => other,
-                    })?;
+                    checked(action, &envs.envs()[i], replace_invalid).map_err(in_env)?;
                 parsed.push(action);
                 invalid.push(reason);
             }

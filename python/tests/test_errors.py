@@ -117,3 +117,13 @@ def test_evaluate_errors():
 def test_a_panic_does_not_cross_the_boundary():
     with pytest.raises(RuntimeError, match="internal error in skirmish.*a deliberate panic"):
         _native._panic_for_test()
+
+
+def test_vec_env_function_index_outside_the_action_space_raises_in_either_mode():
+    for mode in ("no_op", "raise"):
+        envs = skirmish.VecEnv("8m", num_envs=2, seed=0, invalid_action=mode)
+        envs.reset()
+        actions = np.zeros((2, 5), dtype=np.int64)
+        actions[1, 0] = 5
+        with pytest.raises(ValueError, match=r"env 1: function index 5 is out of range \(0 to 4"):
+            envs.step(actions)

@@ -27,7 +27,6 @@ FUNCTIONS: list[Function] = [Function(id, name, points) for id, name, points, _ 
 #: The feature layers of ``feature_screen``, in order (PySC2's names and values).
 LAYERS: list[str] = list(_native.layers())
 
-_IDS = np.array([f.id for f in FUNCTIONS], dtype=np.int64)
 _ID_OF_INDEX = [f.id for f in FUNCTIONS]
 _POINTS = [f.points for f in FUNCTIONS]
 _INDEX_OF_ID = {f.id: i for i, f in enumerate(FUNCTIONS)}

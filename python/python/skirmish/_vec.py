@@ -9,7 +9,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _native
-from ._env import _IDS, _INVALID, FUNCTIONS, action_space, load_scenario, observation_space
+from ._env import _INVALID, action_space, load_scenario, observation_space
 
 
 class VecEnv(VectorEnv):
@@ -82,7 +82,8 @@ class VecEnv(VectorEnv):
         return self._native.step(self._rows(actions), self.invalid_action == "no_op")
 
     def _rows(self, actions) -> np.ndarray:
-        """The ``(N, 5)`` int64 array of PySC2 function id, x, y, x2, y2."""
+        """The ``(N, 5)`` int64 array of function index, x, y, x2, y2 (Rust checks the
+        indices and points)."""
         n = self.num_envs
         if isinstance(actions, dict):
             try:
@@ -103,16 +104,10 @@ class VecEnv(VectorEnv):
             raise ValueError(
                 f"actions must have shape ({n}, 5) (function index, x, y, x2, y2), not {rows.shape}"
             )
-        if not np.issubdtype(rows.dtype, np.integer):
-            raise ValueError(f"actions must be integers, not {rows.dtype}")
-        rows = rows.astype(np.int64)
-        index = rows[:, 0]
-        bad = np.flatnonzero((index < 0) | (index >= len(FUNCTIONS)))
-        if bad.size:
-            raise ValueError(
-                f"env {bad[0]}: function index {index[bad[0]]} is out of range (0 to {len(FUNCTIONS) - 1})"
-            )
-        rows[:, 0] = _IDS[index]
+        if rows.dtype != np.int64:
+            if not np.issubdtype(rows.dtype, np.integer):
+                raise ValueError(f"actions must be integers, not {rows.dtype}")
+            rows = rows.astype(np.int64)
         return rows
 
     def close_extras(self, **kwargs):

@@ -7,8 +7,8 @@ Measures, on one scenario (8m at its 84x84 screen by default):
    then attack_screen at a random pixel), observations converted to numpy each step;
 3. a :class:`~skirmish.VecEnv` of 16 envs on 1 and on 2 threads, the same policy batched.
 
-and prints agent steps/s, the single env's and the 1-thread VecEnv's share of Rust's (per
-env) and the 2-thread / 1-thread ratio: the medians over rounds of the four, interleaved,
+and prints agent steps/s, the single env's share of Rust's, the 1-thread VecEnv's per-env
+share of the single env's and of Rust's, and the 2-thread / 1-thread ratio: the medians over rounds of the four, interleaved,
 since the machine's speed drifts.
 """
 
@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import random
 import time
 
 import numpy as np
@@ -30,16 +31,17 @@ _SELECT_ARMY = [f.name for f in FUNCTIONS].index("select_army")
 
 def bench_single(scenario: str, seconds: float, seed: int = 0) -> float:
     env = SkirmishEnv(scenario, seed=seed)
-    rng = np.random.default_rng(seed)
+    # Python's generator: numpy's costs 11 us a call, a tenth of the env's step, and
+    # this measures the env.
+    rng = random.Random(seed)
     size = env.screen_size
     obs, info = env.reset()
     steps, start = 0, time.perf_counter()
     while time.perf_counter() - start < seconds:
         if info["action_mask"][_ATTACK]:
-            x, y = rng.integers(0, size, 2)
-            action = {"function": _ATTACK, "screen": (int(x), int(y)), "screen2": (0, 0)}
+            action = {"function": _ATTACK, "screen": (rng.randrange(size), rng.randrange(size))}
         else:
-            action = {"function": _SELECT_ARMY, "screen": (0, 0), "screen2": (0, 0)}
+            action = {"function": _SELECT_ARMY}
         obs, _reward, terminated, truncated, info = env.step(action)
         if terminated or truncated:
             obs, info = env.reset()
@@ -80,8 +82,9 @@ def main(argv: list[str] | None = None) -> dict:
         python = bench_single(args.scenario, args.seconds)
         vec1 = bench_vec(args.scenario, args.envs, 1, args.seconds)
         vec2 = bench_vec(args.scenario, args.envs, 2, args.seconds)
-        rounds.append((rust, python, vec1, vec2, python / rust, vec1 / rust, vec2 / vec1))
-    rust, python, vec1, vec2, share, vec_share, scaling = (
+        rounds.append((rust, python, vec1, vec2, python / rust, vec1 / rust, vec1 / python,
+                       vec2 / vec1))
+    rust, python, vec1, vec2, share, vec_share, vec_single, scaling = (
         float(np.median(column)) for column in zip(*rounds))
 
     def spread(i: int) -> list[float]:
@@ -98,22 +101,26 @@ def main(argv: list[str] | None = None) -> dict:
         "vec_1_thread_steps_per_s": round(vec1, 1),
         "vec_1_thread_over_rust": round(vec_share, 3),
         "vec_1_thread_over_rust_range": spread(5),
+        "vec_1_thread_over_single": round(vec_single, 3),
+        "vec_1_thread_over_single_range": spread(6),
         "vec_2_threads_steps_per_s": round(vec2, 1),
         "vec_2_over_1": round(scaling, 3),
-        "vec_2_over_1_range": spread(6),
+        "vec_2_over_1_range": spread(7),
     }
     if args.json:
         print(json.dumps(report))
     else:
         low, high = report["python_over_rust_range"]
         low1, high1 = report["vec_1_thread_over_rust_range"]
+        low_s, high_s = report["vec_1_thread_over_single_range"]
         low2, high2 = report["vec_2_over_1_range"]
         print(f"{args.scenario}: medians of {args.rounds} rounds, {args.seconds:g} s per measurement")
         print(f"  Rust Env (skirmish bench env, 1 thread): {rust:9.1f} agent steps/s")
         print(f"  SkirmishEnv from Python:                 {python:9.1f} agent steps/s"
               f" ({share:.1%} of Rust; rounds {low:.1%} - {high:.1%})")
         print(f"  VecEnv {args.envs} envs, 1 thread:               {vec1:9.1f} agent steps/s"
-              f" ({vec_share:.1%} of Rust per env; rounds {low1:.1%} - {high1:.1%})")
+              f" (per env {vec_single:.1%} of SkirmishEnv's, rounds {low_s:.1%} - {high_s:.1%};"
+              f" {vec_share:.1%} of Rust's, {low1:.1%} - {high1:.1%})")
         print(f"  VecEnv {args.envs} envs, 2 threads:              {vec2:9.1f} agent steps/s"
               f" ({scaling:.2f}x; rounds {low2:.2f} - {high2:.2f}x)")
     return report
