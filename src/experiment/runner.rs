@@ -91,6 +91,9 @@ pub fn log_file(plan: &Plan, id: &str) -> PathBuf {
 
 /// Runs every job not done yet, each as `program ARGS` in a process of its own, at most
 /// `parallel` at once, in dependency order. A failed job stops only what waits for it.
+/// Of the jobs ready to start, those of later waves go first (a finished model's
+/// evaluation before the next training), so that an experiment cut short holds whole
+/// results for the models it has.
 pub fn run_plan(
     plan: &Plan,
     command: &JobCommand,
@@ -121,9 +124,10 @@ pub fn run_plan(
     std::fs::create_dir_all(plan.out.join(LOGS_DIR))?;
     let (sender, receiver) = mpsc::channel::<(usize, std::io::Result<bool>)>();
     let mut running = 0;
+    let order = start_order(plan);
     loop {
         let mut started = false;
-        for i in 0..n {
+        for &i in &order {
             if running >= parallel.max(1) {
                 break;
             }
@@ -186,6 +190,14 @@ pub fn run_plan(
         }
     }
     Ok(summary)
+}
+
+/// The order in which ready jobs are considered: later waves first, plan order within a
+/// wave.
+fn start_order(plan: &Plan) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..plan.jobs.len()).collect();
+    order.sort_by_key(|&i| std::cmp::Reverse(plan.jobs[i].wave));
+    order
 }
 
 /// Writes the plan as job lines: `jobs.txt` (every job, in dependency order), one
@@ -261,4 +273,42 @@ cd {dir}
     }
     write("parallel.sh", parallel)?;
     Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::{ExperimentFile, Overrides};
+
+    #[test]
+    fn a_finished_models_evaluation_is_considered_before_the_next_training() {
+        let text = r#"
+name = "order"
+[[run]]
+name = "a"
+scenarios = ["4m"]
+steps = 100
+replicates = 2
+[[evaluation]]
+name = "4m"
+scenarios = ["4m"]
+episodes = 10
+players = []
+"#;
+        let experiment = ExperimentFile::parse("order.toml", text).unwrap();
+        let plan = Plan::new(experiment, "x.toml".into(), "out".into(), Overrides::default());
+        let ids: Vec<&str> = start_order(&plan)
+            .into_iter()
+            .map(|i| plan.jobs[i].id.as_str())
+            .collect();
+        assert_eq!(
+            ids,
+            [
+                "eval/4m/a/seed0",
+                "eval/4m/a/seed1",
+                "train/a/seed0",
+                "train/a/seed1"
+            ]
+        );
+    }
 }

@@ -5,7 +5,7 @@ The Rust simulator and PySC2-shaped environment as Gymnasium environments:
 - :class:`SkirmishEnv`: one environment, a ``gymnasium.Env`` (also ``gymnasium.make("skirmish/8m-v0")``);
 - :class:`VecEnv`: N environments stepped in Rust on a thread pool, the GIL released
   (a ``gymnasium.vector.VectorEnv``; also ``gymnasium.make_vec("skirmish/8m-v0", ...)``);
-- :mod:`skirmish.sc2`: a PySC2-style facade (``FunctionCall``, ``TimeStep``, ``SC2Env``);
+- :mod:`skirmish.sc2`: PySC2's ``SC2Env`` API, on which PySC2 agents and ``run_loop`` run unchanged;
 - :class:`ScriptedPlayer` and :func:`evaluate`: the scripted baselines and ``eval``'s score rows;
 - :mod:`skirmish.wrappers`: a flat ``MultiDiscrete`` action space with the masks MaskablePPO reads.
 """
