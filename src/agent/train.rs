@@ -443,3 +443,21 @@ impl Trainer {
         evaluate_run(&self.delivered_policy(), &self.options)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::crossed;
+
+    #[test]
+    fn crossed_counts_the_multiples_passed_whatever_the_stride() {
+        // Stepping 8 envs at a time past a cadence of 10: due at 10, 20, 30, 40.
+        let due: Vec<u64> = (0..5).map(|k| crossed(8 * k, 8 * (k + 1), 10)).collect();
+        assert_eq!(due, [0, 1, 1, 1, 1]);
+        // A stride longer than the cadence makes several due at once; a stride ending on a
+        // multiple counts it, one starting on it does not.
+        assert_eq!(crossed(0, 35, 10), 3);
+        assert_eq!(crossed(10, 20, 10), 1);
+        assert_eq!(crossed(20, 21, 10), 0);
+        assert_eq!(crossed(7, 7, 10), 0);
+    }
+}

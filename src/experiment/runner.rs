@@ -296,7 +296,12 @@ episodes = 10
 players = []
 "#;
         let experiment = ExperimentFile::parse("order.toml", text).unwrap();
-        let plan = Plan::new(experiment, "x.toml".into(), "out".into(), Overrides::default());
+        let plan = Plan::new(
+            experiment,
+            "x.toml".into(),
+            "out".into(),
+            Overrides::default(),
+        );
         let ids: Vec<&str> = start_order(&plan)
             .into_iter()
             .map(|i| plan.jobs[i].id.as_str())

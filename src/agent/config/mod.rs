@@ -419,3 +419,58 @@ impl TrainConfig {
         toml::to_string(self).expect("a config serialises")
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn epsilon_is_one_through_the_warm_up_and_the_end_value_from_the_anneal_s_end() {
+        let exploration = TrainConfig::cpu().exploration;
+        let (total, warmup) = (100_000, 2_000);
+        for step in [0, 1, warmup - 1] {
+            assert_eq!(exploration.epsilon(step, total, warmup), 1.0);
+        }
+        let end = (exploration.anneal_fraction * total as f64) as u64;
+        for step in [end, end + 1, total] {
+            let epsilon = exploration.epsilon(step, total, warmup);
+            assert!(
+                (epsilon - exploration.epsilon_end).abs() < 1e-12,
+                "{step}: {epsilon}"
+            );
+        }
+        let mut before = 1.0;
+        for step in (warmup..end).step_by(997) {
+            let epsilon = exploration.epsilon(step, total, warmup);
+            assert!(
+                epsilon <= before && epsilon > exploration.epsilon_end,
+                "{step}"
+            );
+            before = epsilon;
+        }
+        // Counted from the warm-up's end, the anneal ends that much later.
+        let from_warmup = ExplorationConfig {
+            from_warmup_end: true,
+            schedule: Schedule::Linear,
+            ..exploration.clone()
+        };
+        let shifted = warmup + (from_warmup.anneal_fraction * (total - warmup) as f64) as u64;
+        assert_eq!(
+            from_warmup.epsilon(warmup, total, warmup),
+            from_warmup.epsilon_start
+        );
+        let at_end = from_warmup.epsilon(shifted, total, warmup);
+        assert!((at_end - from_warmup.epsilon_end).abs() < 1e-12);
+        assert!(from_warmup.epsilon(shifted - 1_000, total, warmup) > at_end);
+    }
+
+    #[test]
+    fn beta_rises_from_its_start_to_one_at_the_run_s_end_and_stays() {
+        let replay = TrainConfig::reference().replay;
+        assert_eq!(replay.beta(0, 1_000), replay.beta_start);
+        let half = replay.beta(500, 1_000);
+        assert!((half - (replay.beta_start + 1.0) / 2.0).abs() < 1e-12);
+        assert_eq!(replay.beta(1_000, 1_000), 1.0);
+        assert_eq!(replay.beta(5_000, 1_000), 1.0);
+    }
+}
