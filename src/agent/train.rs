@@ -55,6 +55,10 @@ use crate::env::{SparseState, VecEnv};
 use crate::eval::EvalRow;
 use crate::sim::Outcome;
 
+/// One training run: its envs stepped in lockstep by the epsilon-greedy policy, the replay
+/// memory, the learner, the metrics, validations and checkpoints of its run directory.
+/// Made by [`Trainer::new`] or from a checkpoint ([`super::checkpoint::resume`]);
+/// [`Trainer::run`] trains to the end and evaluates greedily.
 pub struct Trainer {
     pub(super) options: TrainOptions,
     pub(super) input: InputSpec,

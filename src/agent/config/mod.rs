@@ -175,10 +175,13 @@ pub enum LossFormula {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LearningConfig {
+    /// Adam's step size (reference: 1e-3).
     pub learning_rate: f64,
-    /// L2 penalty on the weights (Adam's weight decay).
+    /// L2 penalty on the weights (Adam's weight decay; reference: 1e-5).
     pub l2: f32,
+    /// gamma, per agent step (reference: 0.99).
     pub discount: f32,
+    /// Transitions per learning batch (reference: 64; cpu: 32).
     pub batch_size: usize,
     /// One learning batch every this many env steps.
     pub train_every: u64,
@@ -186,9 +189,15 @@ pub struct LearningConfig {
     pub target_update: u64,
     /// Env steps of uniformly random play before learning starts.
     pub learning_starts: u64,
+    /// The target's next action chosen by the online network, valued by the target
+    /// network (reference: true).
     pub double_dqn: bool,
+    /// How the component values make the TD loss (reference:
+    /// `avg_y_compared_to_components`).
     pub loss: LossFormula,
+    /// Where the Huber loss turns from quadratic to linear, in reward units (reference: 1).
     pub huber_delta: f32,
+    /// How the greedy function is chosen (reference: `function_head`).
     #[serde(default)]
     pub selection: Selection,
     /// Steps summed into one return before bootstrapping (1: the reference).
@@ -209,10 +218,17 @@ fn one() -> u32 {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ReplayConfig {
+    /// Transitions kept; the oldest go first (reference: 60,000).
     pub capacity: usize,
+    /// Sample in proportion to |TD error|^alpha instead of uniformly (reference: true).
     pub prioritized: bool,
+    /// How much the priorities count: P(i) = p_i^alpha / sum p^alpha (reference: 0.6).
     pub alpha: f64,
+    /// Importance-weight exponent at the start of training, annealed to 1 at the end
+    /// (reference: 0.4).
     pub beta_start: f64,
+    /// Added to every |TD error| so that no transition's priority reaches zero
+    /// (reference: 1e-6).
     pub priority_epsilon: f64,
 }
 
