@@ -81,7 +81,23 @@ pub(super) fn evaluation_section(plan: &Plan, name: &str) -> anyhow::Result<Stri
     let mut rows = Vec::new();
     let mut compare = Vec::new();
     for group in &groups {
-        let mut row = vec![group.name.clone(), group.models.len().to_string()];
+        // The replicates the means are over: those scored so far.
+        let scored = group
+            .models
+            .iter()
+            .filter(|m| {
+                scenarios
+                    .iter()
+                    .any(|s| cell(&Subject::Model((*m).clone()), s).is_some())
+            })
+            .count();
+        let total = group.models.len();
+        let replicates = if scored == total {
+            total.to_string()
+        } else {
+            format!("{scored} of {total}")
+        };
+        let mut row = vec![group.name.clone(), replicates];
         for s in scenarios {
             let values: Vec<f64> = group
                 .models
