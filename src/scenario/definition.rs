@@ -375,3 +375,19 @@ impl Scenario {
         self.player.mirrors(&self.enemy)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reward_formula_names_are_the_scenario_files_names() {
+        for formula in RewardFormula::ALL {
+            let serde = serde_json::to_value(formula).unwrap();
+            assert_eq!(serde.as_str(), Some(formula.name()));
+            assert_eq!(formula.name().parse::<RewardFormula>(), Ok(formula));
+        }
+        let error = "gold".parse::<RewardFormula>().unwrap_err();
+        assert!(error.contains("unknown reward \"gold\"") && error.contains("ltd2_on_damage"));
+    }
+}
