@@ -416,6 +416,18 @@ impl Plan {
     }
 }
 
+/// The plan of an experiment file's text, for tests.
+#[cfg(test)]
+pub(super) fn plan_of(text: &str) -> Plan {
+    let experiment = ExperimentFile::parse("test.toml", text).expect("a valid experiment file");
+    Plan::new(
+        experiment,
+        "x.toml".into(),
+        "out".into(),
+        Overrides::default(),
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -445,13 +457,7 @@ name = "4m"
 scenarios = ["4m"]
 episodes = 10
 "#;
-        let experiment = ExperimentFile::parse("interleave.toml", text).unwrap();
-        let plan = Plan::new(
-            experiment,
-            "x.toml".into(),
-            "out".into(),
-            Overrides::default(),
-        );
+        let plan = plan_of(text);
         let ids: Vec<&str> = plan.jobs.iter().map(|j| j.id.as_str()).collect();
         assert_eq!(
             &ids[..4],

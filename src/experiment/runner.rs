@@ -278,7 +278,7 @@ cd {dir}
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::experiment::{ExperimentFile, Overrides};
+    use crate::experiment::plan::plan_of;
 
     #[test]
     fn a_finished_models_evaluation_is_considered_before_the_next_training() {
@@ -295,13 +295,7 @@ scenarios = ["4m"]
 episodes = 10
 players = []
 "#;
-        let experiment = ExperimentFile::parse("order.toml", text).unwrap();
-        let plan = Plan::new(
-            experiment,
-            "x.toml".into(),
-            "out".into(),
-            Overrides::default(),
-        );
+        let plan = plan_of(text);
         let ids: Vec<&str> = start_order(&plan)
             .into_iter()
             .map(|i| plan.jobs[i].id.as_str())

@@ -172,8 +172,7 @@ class Function(NamedTuple):
 
     def __call__(self, *args) -> FunctionCall:
         if len(args) != len(self.args):
-            raise ValueError(f"{self.name} takes {len(self.args)} arguments "
-                             f"({', '.join(a.name for a in self.args)}), not {len(args)}")
+            raise self.wrong_arguments(len(args))
         arguments = []
         for value, kind in zip(args, self.args):
             if kind.values:
@@ -186,6 +185,10 @@ class Function(NamedTuple):
             else:
                 arguments.append([int(v) for v in value])
         return FunctionCall(self.id, arguments)
+
+    def wrong_arguments(self, given) -> ValueError:
+        return ValueError(f"{self.name} takes {len(self.args)} arguments "
+                          f"({', '.join(a.name for a in self.args)}), not {given}")
 
     def __str__(self) -> str:
         return f"{self.id}/{self.name} ({'; '.join(a.name for a in self.args)})"
@@ -438,13 +441,12 @@ class SC2Env:
             raise ValueError(f"unknown function id {function_id}: this environment has {known}")
         function = self._functions[function_id]
         arguments = [[int(v) for v in a] for a in arguments]
-        flags = [a for a in function.args if a.values]
-        # The flag may be left out, as skirmish's own calls did.
-        if flags and len(arguments) == len(function.args) - 1:
+        # The flag (always first) may be left out, as skirmish's own calls did.
+        has_flag = any(a.values for a in function.args)
+        if has_flag and len(arguments) == len(function.args) - 1:
             arguments = [[0]] + arguments
         if len(arguments) != len(function.args):
-            raise ValueError(f"{function.name} takes {len(function.args)} arguments "
-                             f"({', '.join(a.name for a in function.args)}), not {arguments!r}")
+            raise function.wrong_arguments(repr(arguments))
         points = []
         for value, kind in zip(arguments, function.args):
             if kind.values:
