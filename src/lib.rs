@@ -5,14 +5,17 @@
 //!   learning, training).
 //! - [`scenario`]: unit types and scenarios as asset files.
 //! - [`sim`]: the deterministic headless combat simulator (Bevy ECS + rapier2d).
-//! - [`env`]: the PySC2-shaped environment (feature layers, actions, reward, `VecEnv`).
+//! - [`env`](mod@env): the PySC2-shaped environment (feature layers, actions, reward, `VecEnv`).
 //! - [`players`]: the `Player` trait and the scripted baselines.
 //! - [`eval`]: score tables of players on scenarios.
 //! - `experiment` (feature `learning`): experiment files, their jobs (here or on a
 //!   cluster) and reports.
-//! - [`bench`]: benchmarks of the simulation and environment; with `learning`, of
+//! - [`bench`](mod@bench): benchmarks of the simulation and environment; with `learning`, of
 //!   training, memory and checkpoints.
 //! - [`files`]: files written atomically.
+//! - `process` (feature `learning`): child processes of this program (learners,
+//!   experiment jobs) that die with it.
+//! - [`progress`]: how long work reports progress (a bar on the command line).
 //! - [`fuzz`]: random and malformed actions with the invariants checked after every step.
 //! - [`recording`]: episode files that replay bit-exactly.
 //! - [`stable_hash`]: the hash of everything stored or compared across runs.
@@ -32,6 +35,9 @@ pub mod experiment;
 pub mod files;
 pub mod fuzz;
 pub mod players;
+#[cfg(feature = "learning")]
+pub mod process;
+pub mod progress;
 pub mod recording;
 pub mod scenario;
 pub mod sim;

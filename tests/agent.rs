@@ -5,6 +5,8 @@
 
 mod common;
 
+use common::{close, tiny_input};
+
 use std::sync::Arc;
 
 use burn::tensor::Device;
@@ -19,11 +21,12 @@ use skirmish::agent::learner::Learner;
 use skirmish::agent::network::QNetwork;
 use skirmish::agent::policy::Policy;
 use skirmish::agent::replay::Transition;
-use skirmish::agent::run::{self, Model};
+use skirmish::agent::run::{self, Model, RunConfig};
 use skirmish::agent::{TrainOptions, Trainer, Validation, evaluate_policy, validate_policy};
 use skirmish::env::{Env, SparseState};
-use skirmish::eval;
+use skirmish::eval::{self, EvalSpec};
 use skirmish::players::Scripted;
+use skirmish::progress::Unwatched;
 
 /// burn's Flex backend spreads work over the process-wide rayon pool, and how a parallel
 /// float reduction splits depends on what else runs there; the tests of this binary
@@ -33,22 +36,19 @@ fn serial() -> std::sync::MutexGuard<'static, ()> {
     TURN.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-fn close(a: f32, b: f32, tolerance: f32) -> bool {
-    (a - b).abs() <= tolerance * (1.0 + b.abs())
+/// An evaluation of `episodes` from `seed` on 2 threads.
+fn spec(episodes: u32, seed: u64) -> EvalSpec {
+    EvalSpec {
+        episodes,
+        seed,
+        threads: 2,
+    }
 }
 
 /// The reference's greedy rule (function head, one shared screen head), one network.
 fn reference_policy(network: &QNetwork, input: &InputSpec) -> Policy {
-    let rule = GreedyRule {
-        selection: Selection::FunctionHead,
-        heads: ScreenHeads::Shared,
-        pixels: input.size * input.size,
-    };
+    let rule = GreedyRule::new(Selection::FunctionHead, ScreenHeads::Shared, input.size);
     Policy::new(network, None, input.clone(), rule)
-}
-
-fn tiny_input(scenario: &skirmish::scenario::Scenario) -> InputSpec {
-    InputSpec::new(scenario.features.clone(), &TrainConfig::tiny().network)
 }
 
 #[test]
@@ -91,7 +91,8 @@ fn target_copy_and_checkpoint_round_trip_keep_q_values() {
     let before = q_of(&learner.online);
     let (kept, shared) = (learner.online.snapshot(), learner.online.clone());
     for _ in 0..3 {
-        let result = learner.learn(&refs, &vec![1.0; refs.len()], &mut Default::default());
+        let batch = learner.batch(&refs, &vec![1.0; refs.len()]);
+        let result = learner.learn(batch, &mut Default::default());
         assert!(result.loss.is_finite());
         assert_eq!(result.td.len(), refs.len());
     }
@@ -259,9 +260,8 @@ fn contextual_bandit(config: &TrainConfig) -> Vec<ComponentAction> {
             })
             .collect();
         let refs: Vec<&Transition> = batch.iter().collect();
-        let loss = learner
-            .learn(&refs, &vec![1.0; refs.len()], &mut Default::default())
-            .loss;
+        let batch = learner.batch(&refs, &vec![1.0; refs.len()]);
+        let loss = learner.learn(batch, &mut Default::default()).loss;
         assert!(loss.is_finite());
     }
     learner.update_target();
@@ -285,7 +285,7 @@ fn the_learner_finds_that_attacking_the_paying_pixel_beats_selecting() {
     let _turn = serial();
     // Attack at the goal (2.0) beats select_army (1.0) once each function is scored by
     // its own components and the attack pixel has a head of its own.
-    let config = TrainConfig::tiny().with_options(true);
+    let config = TrainConfig::tiny().with_all_learner_options();
     assert_eq!(config.learning.selection, Selection::Joint);
     assert_eq!(config.network.screen_heads, ScreenHeads::PerFunction);
     for action in contextual_bandit(&config) {
@@ -307,18 +307,17 @@ fn the_reference_rule_prefers_selecting_in_the_bandit_the_no_op_fixed_point() {
 
 /// Training on the named shipped scenarios with `config`, seed 1, writing nothing.
 fn options(names: &[&str], config: TrainConfig, steps: u64) -> TrainOptions {
-    TrainOptions {
-        scenario_names: names.iter().map(|n| n.to_string()).collect(),
-        scenarios: names.iter().map(|n| common::scenario(n)).collect(),
+    let scenarios: Vec<_> = names.iter().map(|n| common::scenario(n)).collect();
+    let run = RunConfig::new(
+        names.iter().map(|n| n.to_string()).collect(),
+        scenarios[0].features.clone(),
         steps,
-        seed: 1,
-        preset: "tiny".into(),
+        1,
+        "tiny".into(),
+        None,
         config,
-        init_from: None,
-        out: None,
-        threads: 2,
-        device: Device::flex().autodiff(),
-    }
+    );
+    TrainOptions::new(&run, scenarios, None, 2, Device::flex().autodiff())
 }
 
 fn tiny_run(dir: &std::path::Path, config: TrainConfig, steps: u64) -> anyhow::Result<Trainer> {
@@ -326,7 +325,7 @@ fn tiny_run(dir: &std::path::Path, config: TrainConfig, steps: u64) -> anyhow::R
         out: Some(dir.to_path_buf()),
         ..options(&["4m"], config, steps)
     })?;
-    Ok(trainer.run(&indicatif::ProgressBar::hidden())?.0)
+    Ok(trainer.run(&Unwatched)?.0)
 }
 
 #[test]
@@ -378,17 +377,15 @@ fn a_seeded_run_writes_its_directory_and_repeats_exactly() {
     let rows: Vec<eval::EvalRow> =
         serde_json::from_str(&std::fs::read_to_string(a.join(run::EVAL_FILE)).unwrap()).unwrap();
     let model = Model::load(&a, &Device::flex()).unwrap();
-    let adapted = model.adapt(&scenario).unwrap();
-    let again = skirmish::agent::evaluate_policy(
-        &model.policy(&adapted),
-        &adapted,
-        "trained",
-        32,
-        2,
-        0.0,
-        2,
-    )
-    .unwrap();
+    let adapted = model.adapt(&scenario);
+    let spec = EvalSpec {
+        episodes: 32,
+        seed: 2,
+        threads: 2,
+    };
+    let again =
+        skirmish::agent::evaluate_policy(&model.policy(&adapted), &adapted, "trained", spec, 0.0)
+            .unwrap();
     assert_eq!(again, rows[0]);
 
     // Starting from it: same network required, weights carried over.
@@ -424,10 +421,10 @@ fn a_patchifying_network_trains_repeatably_and_plays_back_as_saved() {
     let rows: Vec<eval::EvalRow> =
         serde_json::from_str(&std::fs::read_to_string(a.join(run::EVAL_FILE)).unwrap()).unwrap();
     let model = Model::load(&a, &Device::flex()).unwrap();
-    let adapted = model.adapt(&common::scenario("4m")).unwrap();
+    let adapted = model.adapt(&common::scenario("4m"));
     let policy = model.policy(&adapted);
     let again =
-        skirmish::agent::evaluate_policy(&policy, &adapted, "trained", 16, 2, 0.0, 2).unwrap();
+        skirmish::agent::evaluate_policy(&policy, &adapted, "trained", spec(16, 2), 0.0).unwrap();
     assert_eq!(again, rows[0]);
 }
 
@@ -466,7 +463,7 @@ fn several_scenarios_are_drawn_per_episode_and_others_refused() {
         ..options(&["4m", "8m"], config.clone(), 400)
     })
     .unwrap();
-    let (_, rows) = trainer.run(&indicatif::ProgressBar::hidden()).unwrap();
+    let (_, rows) = trainer.run(&Unwatched).unwrap();
     assert_eq!(rows.len(), 2, "one evaluation row per training scenario");
     let metrics = std::fs::read_to_string(dir.join(run::METRICS_FILE)).unwrap();
     assert!(
@@ -492,7 +489,7 @@ fn a_short_training_run_leaves_the_no_op_fixed_point_and_beats_the_idle_player()
     let mut config = TrainConfig::tiny();
     config.eval_episodes = 100;
     let trainer = Trainer::new(options(&["32z"], config, 4_000)).unwrap();
-    let (_, rows) = trainer.run(&indicatif::ProgressBar::hidden()).unwrap();
+    let (_, rows) = trainer.run(&Unwatched).unwrap();
     let trained = &rows[0];
     let mut scenario = common::scenario("32z");
     scenario.screen_size = TrainConfig::tiny().network.screen_size;
@@ -500,10 +497,8 @@ fn a_short_training_run_leaves_the_no_op_fixed_point_and_beats_the_idle_player()
         &scenario,
         "NA",
         &|seed| Scripted::Na.player(seed),
-        trained.episodes,
-        2,
-        2,
-        &indicatif::ProgressBar::hidden(),
+        spec(trained.episodes, 2),
+        &Unwatched,
         None,
     )
     .unwrap();
@@ -560,7 +555,7 @@ fn a_run_with_a_moving_average_delivers_it_and_trains_as_without() {
         let mut config = config.clone();
         config.learning.ema_decay = ema_decay;
         let trainer = Trainer::new(options(&["4m"], config, 1_500)).unwrap();
-        trainer.run(&indicatif::ProgressBar::hidden()).unwrap().0
+        trainer.run(&Unwatched).unwrap().0
     };
     let (plain, averaged) = (train(0.0), train(0.9));
     let states = common::observed_states("4m", &plain.policy().input, 6);
@@ -595,7 +590,7 @@ fn a_validated_run_delivers_its_best_validated_networks_and_keeps_its_last() {
         ..options(&["32z"], config.clone(), steps)
     })
     .unwrap();
-    let (trainer, rows) = trainer.run(&indicatif::ProgressBar::hidden()).unwrap();
+    let (trainer, rows) = trainer.run(&Unwatched).unwrap();
     let validations = trainer.validations();
     let at: Vec<u64> = validations.iter().map(|v| v.env_step).collect();
     assert_eq!(
@@ -619,7 +614,7 @@ fn a_validated_run_delivers_its_best_validated_networks_and_keeps_its_last() {
     let check = options(&["32z"], config, steps);
     let score_of = |which| {
         let model = Model::load_networks(&dir, which, &Device::flex()).unwrap();
-        let scenario = model.adapt(&check.scenarios[0]).unwrap();
+        let scenario = model.adapt(&check.scenarios[0]);
         validate_policy(&model.policy(&scenario), &check, 0)
             .unwrap()
             .score
@@ -635,9 +630,9 @@ fn a_validated_run_delivers_its_best_validated_networks_and_keeps_its_last() {
     assert_eq!(eval, rows);
     let final_evaluation_of = |which| {
         let model = Model::load_networks(&dir, which, &Device::flex()).unwrap();
-        let scenario = model.adapt(&check.scenarios[0]).unwrap();
+        let scenario = model.adapt(&check.scenarios[0]);
         let policy = model.policy(&scenario);
-        evaluate_policy(&policy, &scenario, "trained", 16, check.seed + 1, 0.0, 2).unwrap()
+        evaluate_policy(&policy, &scenario, "trained", spec(16, check.seed + 1), 0.0).unwrap()
     };
     assert_eq!(final_evaluation_of(run::Networks::Delivered), rows[0]);
 
@@ -646,6 +641,6 @@ fn a_validated_run_delivers_its_best_validated_networks_and_keeps_its_last() {
     let mut unvalidated = check.config.clone();
     unvalidated.validation = ValidationConfig::default();
     let plain = Trainer::new(options(&["32z"], unvalidated, steps)).unwrap();
-    let (_, plain_rows) = plain.run(&indicatif::ProgressBar::hidden()).unwrap();
+    let (_, plain_rows) = plain.run(&Unwatched).unwrap();
     assert_eq!(final_evaluation_of(run::Networks::Last), plain_rows[0]);
 }

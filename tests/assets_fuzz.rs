@@ -243,7 +243,7 @@ fn mutated_training_configs_load_or_are_refused_with_file_and_line() {
     ];
     fuzz_format("training configs", &bases, &|file, text| {
         let config = TrainConfig::from_toml(&cpu, text, file)?;
-        assert!(config.validate().is_ok(), "a loaded config is valid");
+        assert!(config.check().is_ok(), "a loaded config is valid");
         Ok(None)
     });
 }

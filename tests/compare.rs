@@ -37,7 +37,7 @@ scenario,na,RA,awn,zz
 ";
 
 #[test]
-fn cells_best_players_and_mean() {
+fn a_comparison_gives_cells_best_players_and_the_mean_difference() {
     let reference = ReferenceTable::parse("ref.csv", REFERENCE).unwrap();
     assert_eq!(reference.players, ["na", "RA", "awn", "zz"]);
     assert_eq!(
@@ -369,7 +369,7 @@ fn eval_compare_end_to_end() {
 /// targets, only the unit nearest its centre); the idle player, which never clicks,
 /// plays the same games.
 #[test]
-fn eval_at_a_preset_screen_size() {
+fn eval_plays_at_a_preset_screen_size() {
     let dir = common::fresh_dir("screen-size");
     let scores = |size: Option<&str>| {
         let json = dir.join(format!("rows-{}.json", size.unwrap_or("84")));

@@ -8,8 +8,9 @@ mod common;
 use bevy::math::Vec2;
 use common::{scenario, unit};
 use skirmish::env::*;
-use skirmish::eval::evaluate;
+use skirmish::eval::{EvalSpec, evaluate};
 use skirmish::players::{Player, Scripted, weakest_nearest};
+use skirmish::progress::Unwatched;
 use skirmish::scenario::Scenario;
 use skirmish::sim::*;
 
@@ -17,7 +18,7 @@ use skirmish::sim::*;
 /// puts units, then the environment observes them.
 /// An empty 8m field with the camera on the map's centre (the golden pixels below assume
 /// it), `place`d units, an env over it.
-fn sandbox(place: impl FnOnce(&mut Simulation)) -> Env {
+fn env_on_empty_field(place: impl FnOnce(&mut Simulation)) -> Env {
     let mut s = scenario("8m");
     s.camera_offset = [0.0, 0.0];
     let mut sim = common::empty_field_of(s, 3);
@@ -50,7 +51,7 @@ fn square(range: std::ops::RangeInclusive<usize>) -> BTreeSet<(usize, usize)> {
 }
 
 #[test]
-fn rasterisation_golden_cases() {
+fn units_rasterise_to_the_golden_pixels() {
     // 84 px over 24 world units: 3.5 px per unit; the map centre (11, 8) is pixel (42, 42).
     let camera = Camera {
         centre: Vec2::new(11.0, 8.0),
@@ -63,7 +64,7 @@ fn rasterisation_golden_cases() {
     assert_eq!(camera.world_to_pixel(Vec2::new(-1.0, 20.0)), (0, 0));
 
     let (mut marine, mut stalker) = (None, None);
-    let env = sandbox(|sim| {
+    let env = env_on_empty_field(|sim| {
         marine = Some(sim.spawn_unit(&unit("Marine"), Side::Player, Vec2::new(11.0, 8.0)));
         stalker = Some(sim.spawn_unit(&unit("Stalker"), Side::Enemy, Vec2::new(5.0, 12.0)));
     });
@@ -92,14 +93,16 @@ fn rasterisation_golden_cases() {
     let mut tiny = unit("Marine");
     tiny.radius = 0.01;
     let mut t = None;
-    let env = sandbox(|sim| t = Some(sim.spawn_unit(&tiny, Side::Player, Vec2::new(11.0, 8.0))));
+    let env = env_on_empty_field(|sim| {
+        t = Some(sim.spawn_unit(&tiny, Side::Player, Vec2::new(11.0, 8.0)))
+    });
     assert_eq!(pixels_of(env.observation(), t.unwrap()), square(42..=42));
 }
 
 #[test]
-fn overlapping_units_nearest_centre_wins() {
+fn where_units_overlap_the_nearest_centre_takes_the_pixel() {
     let (mut a, mut b) = (None, None);
-    let env = sandbox(|sim| {
+    let env = env_on_empty_field(|sim| {
         a = Some(sim.spawn_unit(&unit("Stalker"), Side::Player, Vec2::new(11.0, 8.0)));
         b = Some(sim.spawn_unit(&unit("Stalker"), Side::Enemy, Vec2::new(11.6, 8.0)));
     });
@@ -118,7 +121,7 @@ fn overlapping_units_nearest_centre_wins() {
 fn three_marines() -> (Env, Vec<bevy::prelude::Entity>, bevy::prelude::Entity) {
     let mut own = Vec::new();
     let mut enemy = None;
-    let env = sandbox(|sim| {
+    let env = env_on_empty_field(|sim| {
         for x in [4.0, 6.0, 8.0] {
             own.push(sim.spawn_unit(&unit("Marine"), Side::Player, Vec2::new(x, 8.0)));
         }
@@ -149,7 +152,7 @@ fn selected(env: &mut Env, own: &[bevy::prelude::Entity]) -> Vec<bool> {
 }
 
 #[test]
-fn selection_and_the_availability_mask() {
+fn selecting_units_changes_the_availability_mask() {
     let (mut env, own, _) = three_marines();
     let obs = env.observation().clone();
     use FunctionId::*;
@@ -317,7 +320,7 @@ fn invalid_actions_are_rejected_and_change_nothing() {
 #[test]
 fn killing_one_full_health_marine_unharmed_sums_to_one() {
     let mut target = None;
-    let mut env = sandbox(|sim| {
+    let mut env = env_on_empty_field(|sim| {
         for y in [7.0, 9.0] {
             sim.spawn_unit(&unit("Marine"), Side::Player, Vec2::new(8.0, y));
         }
@@ -516,9 +519,9 @@ fn vec_env_results_do_not_depend_on_threads() {
 }
 
 #[test]
-fn scripted_players_on_a_hand_built_situation() {
+fn scripted_players_click_where_their_rules_say_in_a_hand_built_situation() {
     let (mut weak, mut strong) = (None, None);
-    let mut env = sandbox(|sim| {
+    let mut env = env_on_empty_field(|sim| {
         sim.spawn_unit(&unit("Marine"), Side::Player, Vec2::new(4.0, 8.0));
         strong = Some(sim.spawn_unit(&unit("Marine"), Side::Enemy, Vec2::new(12.0, 8.0)));
         weak = Some(sim.spawn_unit(&unit("Marine"), Side::Enemy, Vec2::new(16.0, 8.0)));
@@ -537,7 +540,7 @@ fn scripted_players_on_a_hand_built_situation() {
     let mut functions = BTreeSet::new();
     for _ in 0..200 {
         let action = r.act(&obs);
-        env.validate(&action).unwrap();
+        env.check_action(&action).unwrap();
         functions.insert(action.function);
     }
     assert_eq!(functions.len(), 3, "{functions:?}");
@@ -573,16 +576,18 @@ fn scripted_players_on_a_hand_built_situation() {
 #[test]
 fn evaluation_is_deterministic_whatever_the_threads() {
     let s = scenario("4m");
-    let progress = indicatif::ProgressBar::hidden();
     let run = |threads| {
+        let spec = EvalSpec {
+            episodes: 40,
+            seed: 7,
+            threads,
+        };
         evaluate(
             &s,
             "RA",
             &|seed| Scripted::Ra.player(seed),
-            40,
-            7,
-            threads,
-            &progress,
+            spec,
+            &Unwatched,
             None,
         )
         .unwrap()

@@ -456,3 +456,84 @@ config = { checkpoint_every = 80, eval_episodes = 4 }
         );
     }
 }
+
+/// The processes whose parent is `parent`, and whether each still runs (not a zombie).
+#[cfg(target_os = "linux")]
+fn children_of(parent: u32) -> Vec<u32> {
+    std::fs::read_dir("/proc")
+        .unwrap()
+        .filter_map(|entry| {
+            let pid: u32 = entry.ok()?.file_name().to_str()?.parse().ok()?;
+            let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+            // After "pid (comm) ": the state, then the parent's pid.
+            let mut fields = stat[stat.rfind(')')? + 2..].split(' ');
+            let (_state, ppid) = (fields.next()?, fields.next()?.parse::<u32>().ok()?);
+            (ppid == parent).then_some(pid)
+        })
+        .collect()
+}
+
+#[cfg(target_os = "linux")]
+fn is_running(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|stat| {
+        let state = stat.rfind(')').and_then(|i| stat[i + 2..].chars().next());
+        state.is_some_and(|s| s != 'Z' && s != 'X')
+    })
+}
+
+/// `skirmish experiment --jobs 2` killed by SIGKILL (no destructor runs) takes its two
+/// running jobs with it.
+#[cfg(target_os = "linux")]
+#[test]
+fn an_experiment_killed_by_sigkill_leaves_no_job_running() {
+    let root = common::fresh_dir("sigkilled");
+    let file = root.join("two.toml");
+    std::fs::write(
+        &file,
+        r#"
+name = "two"
+description = "Two trainings long enough to be killed."
+preset = "tiny"
+
+[[run]]
+name = "long"
+scenarios = ["8m"]
+steps = 10000000
+replicates = 2
+"#,
+    )
+    .unwrap();
+    let mut experiment = Command::new(env!("CARGO_BIN_EXE_skirmish"))
+        .arg("experiment")
+        .arg(&file)
+        .arg("--out")
+        .arg(root.join("out"))
+        .args(["--jobs", "2", "--threads", "1", "--device", "cpu"])
+        .env("RAYON_NUM_THREADS", "1")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = std::time::Instant::now();
+    let jobs = loop {
+        let jobs = children_of(experiment.id());
+        if jobs.len() == 2 {
+            break jobs;
+        }
+        assert!(
+            started.elapsed().as_secs() < 60,
+            "the jobs did not start: {jobs:?}"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    experiment.kill().unwrap(); // SIGKILL
+    experiment.wait().unwrap();
+    let killed = std::time::Instant::now();
+    while jobs.iter().any(|&pid| is_running(pid)) {
+        assert!(
+            killed.elapsed().as_secs() < 10,
+            "jobs still running 10 s after the experiment was killed: {jobs:?}"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}

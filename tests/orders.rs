@@ -5,15 +5,13 @@ mod common;
 
 use bevy::math::Vec2;
 use bevy::prelude::Entity;
-use common::{empty_field, empty_field_of, scenario, unit};
+use common::{empty_field, empty_field_of, scenario, unit, unit_state};
 use skirmish::scenario::{Mechanic, Mechanics};
 use skirmish::sim::*;
 
-fn get(sim: &mut Simulation, e: Entity) -> UnitState {
-    sim.units()
-        .into_iter()
-        .find(|u| u.entity == e)
-        .expect("the unit is alive")
+/// A unit that must be alive.
+fn alive(sim: &mut Simulation, e: Entity) -> UnitState {
+    unit_state(sim, e).expect("the unit is alive")
 }
 
 fn step(sim: &mut Simulation) {
@@ -28,7 +26,7 @@ fn field() -> Simulation {
 }
 
 fn idle_everywhere(sim: &mut Simulation, units: &[Entity]) -> bool {
-    units.iter().all(|&u| get(sim, u).order == Order::Idle)
+    units.iter().all(|&u| alive(sim, u).order == Order::Idle)
 }
 
 /// Two Marines `apart` (centre to centre) on a horizontal line, moved together to
@@ -46,7 +44,7 @@ fn move_pair(apart: f32, point: Vec2) -> (Vec2, Vec2) {
         }
     }
     assert!(idle_everywhere(&mut sim, &[a, b]), "both arrived");
-    (get(&mut sim, a).position, get(&mut sim, b).position)
+    (alive(&mut sim, a).position, alive(&mut sim, b).position)
 }
 
 #[test]
@@ -113,12 +111,12 @@ fn units_sent_to_one_point_settle_around_it() {
         step(&mut sim);
     }
     assert!(idle_everywhere(&mut sim, &line), "every unit stopped");
-    let before: Vec<Vec2> = line.iter().map(|&u| get(&mut sim, u).position).collect();
+    let before: Vec<Vec2> = line.iter().map(|&u| alive(&mut sim, u).position).collect();
     for _ in 0..30 {
         step(&mut sim);
     }
     for (&u, p) in line.iter().zip(&before) {
-        let now = get(&mut sim, u).position;
+        let now = alive(&mut sim, u).position;
         assert!(now.distance(*p) < 0.01, "still jostling: {p} -> {now}");
         assert!(now.distance(point) < 3.0, "settled around the point: {now}");
     }
@@ -178,32 +176,32 @@ fn call_for_help_reaches_allies_within_four_at_most_once_per_interval() {
         far,
     } = help_setup(3.9, 4.5, Mechanics::default());
     let mut loops = 0;
-    while get(&mut sim, near).target != Some(attacker) {
+    while alive(&mut sim, near).target != Some(attacker) {
         step(&mut sim);
         loops += 1;
         assert!(loops < 30, "the ally at 3.9 answered the first call");
     }
     assert_eq!(
-        get(&mut sim, far).target,
+        alive(&mut sim, far).target,
         None,
         "4.5 is beyond the help radius"
     );
     // Stop the ally where it is: idle again, with nothing in its scan range.
-    let here = get(&mut sim, near).position;
+    let here = alive(&mut sim, near).position;
     sim.order(near, Order::Move(here)).unwrap();
     step(&mut sim);
-    assert_eq!(get(&mut sim, near).target, None);
+    assert_eq!(alive(&mut sim, near).target, None);
     // The next hits come ~14 loops apart; only one at least 32 loops after the first
     // call is a new call.
     let mut quiet = 1;
-    while get(&mut sim, near).target.is_none() {
+    while alive(&mut sim, near).target.is_none() {
         step(&mut sim);
         quiet += 1;
         assert!(quiet < 70, "a second call came");
-        assert_eq!(get(&mut sim, far).target, None);
+        assert_eq!(alive(&mut sim, far).target, None);
     }
     assert!(quiet >= 31, "called again after only {quiet} loops");
-    assert_eq!(get(&mut sim, near).target, Some(attacker));
+    assert_eq!(alive(&mut sim, near).target, Some(attacker));
 
     // Switched off, only the victim answers.
     let HelpSetup { mut sim, near, .. } = help_setup(
@@ -213,7 +211,7 @@ fn call_for_help_reaches_allies_within_four_at_most_once_per_interval() {
     );
     for _ in 0..60 {
         step(&mut sim);
-        assert_eq!(get(&mut sim, near).target, None);
+        assert_eq!(alive(&mut sim, near).target, None);
     }
 }
 
@@ -229,7 +227,7 @@ fn a_damaged_idle_unit_goes_after_an_attacker_beyond_its_scan_range() {
     let attacker = sim.spawn_unit(&sniper, Side::Enemy, Vec2::new(6.0 + 6.65, 8.0));
     step(&mut sim);
     assert_eq!(
-        get(&mut sim, victim).target,
+        alive(&mut sim, victim).target,
         None,
         "it does not see the attacker"
     );
@@ -237,9 +235,9 @@ fn a_damaged_idle_unit_goes_after_an_attacker_beyond_its_scan_range() {
     for _ in 0..40 {
         step(&mut sim);
     }
-    assert_eq!(get(&mut sim, victim).target, Some(attacker));
+    assert_eq!(alive(&mut sim, victim).target, Some(attacker));
     assert!(
-        get(&mut sim, attacker).health.current < 1e4,
+        alive(&mut sim, attacker).health.current < 1e4,
         "it closed in and fired back"
     );
 }
@@ -268,7 +266,7 @@ fn a_chase_ends_at_the_leash_and_the_unit_walks_back() {
         let bait = sim.spawn_unit(&bait, Side::Enemy, Vec2::new(6.0, 8.0));
         step(&mut sim);
         assert_eq!(
-            get(&mut sim, guard).target,
+            alive(&mut sim, guard).target,
             Some(bait),
             "acquired in scan range"
         );
@@ -278,11 +276,11 @@ fn a_chase_ends_at_the_leash_and_the_unit_walks_back() {
         let mut farthest = 0.0f32;
         for _ in 0..400 {
             step(&mut sim);
-            let g = get(&mut sim, guard);
+            let g = alive(&mut sim, guard);
             gave_up |= g.order == Order::Move(home);
             farthest = farthest.max(g.position.distance(home));
         }
-        let g = get(&mut sim, guard);
+        let g = alive(&mut sim, guard);
         if leash {
             assert!(gave_up, "the guard gave up the chase");
             let leash = 21.0 + 2.0 * marine.radius;
@@ -314,15 +312,15 @@ fn a_slower_chaser_drops_its_target_once_22_apart() {
     bait.weapon.damage = 0.0;
     let bait = sim.spawn_unit(&bait, Side::Enemy, Vec2::new(6.0, 8.0));
     step(&mut sim);
-    assert_eq!(get(&mut sim, guard).target, Some(bait));
+    assert_eq!(alive(&mut sim, guard).target, Some(bait));
     sim.order(bait, Order::Move(Vec2::new(58.5, 8.0))).unwrap();
     let mut apart_at_drop = None;
     for _ in 0..300 {
-        let apart = get(&mut sim, guard)
+        let apart = alive(&mut sim, guard)
             .position
-            .distance(get(&mut sim, bait).position);
+            .distance(alive(&mut sim, bait).position);
         step(&mut sim);
-        if apart_at_drop.is_none() && get(&mut sim, guard).target.is_none() {
+        if apart_at_drop.is_none() && alive(&mut sim, guard).target.is_none() {
             apart_at_drop = Some(apart);
         }
     }
@@ -333,7 +331,7 @@ fn a_slower_chaser_drops_its_target_once_22_apart() {
         "dropped {apart} apart"
     );
     // Then it walks back to where it acquired the bait.
-    assert!(get(&mut sim, guard).position.distance(home) < 0.5);
+    assert!(alive(&mut sim, guard).position.distance(home) < 0.5);
 }
 
 #[test]
@@ -349,19 +347,19 @@ fn move_ignores_damage() {
     let mut hit = false;
     for _ in 0..150 {
         step(&mut sim);
-        let r = get(&mut sim, runner);
+        let r = alive(&mut sim, runner);
         hit |= r.health.current < r.health.max;
         if r.order == Order::Idle {
             break;
         }
         assert_eq!(r.target, None, "a moving unit takes no target");
     }
-    let r = get(&mut sim, runner);
+    let r = alive(&mut sim, runner);
     assert!(hit, "the shooter hit the runner");
     assert_eq!(r.order, Order::Idle, "it arrived");
     assert!(r.position.distance(goal) < 0.5);
     assert_eq!(
-        get(&mut sim, shooter).health.current,
+        alive(&mut sim, shooter).health.current,
         45.0,
         "it never fired back"
     );
@@ -382,8 +380,8 @@ fn attack_move_prefers_a_unit_that_can_fight_back_over_a_nearer_harmless_one() {
     sim.order(mover, Order::AttackMove(Vec2::new(20.0, 8.0)))
         .unwrap();
     step(&mut sim);
-    assert_eq!(get(&mut sim, mover).target, Some(armed));
-    assert_ne!(get(&mut sim, mover).target, Some(near));
+    assert_eq!(alive(&mut sim, mover).target, Some(armed));
+    assert_ne!(alive(&mut sim, mover).target, Some(near));
 }
 
 /// A Stalker (range 6, beyond the Marines' scan) that attacks `victim` from `at`.
@@ -421,7 +419,7 @@ fn scans_come_every_eight_loops_on_each_units_phase() {
         let mut first = None;
         for t in 0..10 {
             step(&mut sim);
-            if first.is_none() && get(&mut sim, guard).target == Some(enemy) {
+            if first.is_none() && alive(&mut sim, guard).target == Some(enemy) {
                 first = Some(t);
             }
         }
@@ -436,7 +434,7 @@ fn a_second_attacker_calls_again_and_an_approaching_helper_takes_it() {
     let helper = sim.spawn_unit(&unit("Marine"), Side::Player, Vec2::new(7.0, 8.0));
     let first = sniper(&mut sim, Vec2::new(16.5, 8.0), victim);
     let mut t = 0;
-    while get(&mut sim, helper).target != Some(first) {
+    while alive(&mut sim, helper).target != Some(first) {
         step(&mut sim);
         t += 1;
         assert!(t < 10, "the helper answered the first call");
@@ -447,8 +445,8 @@ fn a_second_attacker_calls_again_and_an_approaching_helper_takes_it() {
     for _ in 0..6 {
         step(&mut sim);
     }
-    assert!(get(&mut sim, victim).health.current < 1e4);
-    assert_eq!(get(&mut sim, helper).target, Some(second));
+    assert!(alive(&mut sim, victim).health.current < 1e4);
+    assert_eq!(alive(&mut sim, helper).target, Some(second));
 }
 
 #[test]
@@ -464,7 +462,7 @@ fn of_two_calls_in_one_loop_a_helper_answers_the_nearer_attacker() {
             step(&mut sim);
         }
         let nearer = if nearer_is_west { a } else { b };
-        assert_eq!(get(&mut sim, helper).target, Some(nearer));
+        assert_eq!(alive(&mut sim, helper).target, Some(nearer));
     }
 }
 
@@ -479,7 +477,7 @@ fn an_attack_moving_unit_with_nothing_to_fight_answers_a_call() {
     for _ in 0..5 {
         step(&mut sim);
     }
-    let w = get(&mut sim, walker);
+    let w = alive(&mut sim, walker);
     assert_eq!(
         (w.order, w.target),
         (Order::AttackMove(Vec2::new(1.0, 15.0)), Some(attacker))
@@ -488,7 +486,7 @@ fn an_attack_moving_unit_with_nothing_to_fight_answers_a_call() {
     for _ in 0..20 {
         step(&mut sim);
     }
-    assert_eq!(get(&mut sim, walker).target, Some(attacker));
+    assert_eq!(alive(&mut sim, walker).target, Some(attacker));
 }
 
 #[test]
@@ -506,17 +504,17 @@ fn after_its_shot_a_marine_stands_for_the_backswing_unless_ordered() {
         // The shot starts in loop 0 and lands in loop 1; then the target runs off.
         step(&mut sim);
         step(&mut sim);
-        assert!(get(&mut sim, target).health.current < 1e4);
+        assert!(alive(&mut sim, target).health.current < 1e4);
         sim.order(target, Order::Move(Vec2::new(21.0, 8.0)))
             .unwrap();
         if ordered {
             sim.order(shooter, Order::AttackUnit(target)).unwrap();
         }
-        let start = get(&mut sim, shooter).position;
+        let start = alive(&mut sim, shooter).position;
         let mut first_move = None;
         for t in 2..20 {
             step(&mut sim);
-            if first_move.is_none() && get(&mut sim, shooter).position != start {
+            if first_move.is_none() && alive(&mut sim, shooter).position != start {
                 first_move = Some(t);
             }
         }

@@ -12,8 +12,9 @@ use std::path::Path;
 use common::scenario;
 use serde_json::{Value, json};
 use skirmish::env::{Action, Env, Observation, StepType, TimeStep};
-use skirmish::eval::{Contender, score_table};
+use skirmish::eval::{Contender, EvalSpec, score_table};
 use skirmish::players::Scripted;
+use skirmish::progress::Unwatched;
 use skirmish::recording::ScenarioSource;
 use skirmish::scenario::UnitTypes;
 
@@ -81,8 +82,12 @@ fn fixture() -> Value {
         .map(|name| ScenarioSource::load(name, &UnitTypes::shipped()).unwrap())
         .collect();
     let contenders: Vec<Contender> = Scripted::ALL.into_iter().map(Contender::scripted).collect();
-    let progress = indicatif::ProgressBar::hidden();
-    let rows = score_table(&sources, &contenders, 24, 5, 2, &progress, None).unwrap();
+    let spec = EvalSpec {
+        episodes: 24,
+        seed: 5,
+        threads: 2,
+    };
+    let rows = score_table(&sources, &contenders, spec, &Unwatched, None).unwrap();
     json!({
         "about": "written by tests/python_fixture.rs; compared by python/tests/test_rust_fixture.py",
         "episodes": episodes,

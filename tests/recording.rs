@@ -7,8 +7,9 @@ use std::path::Path;
 use std::sync::atomic::AtomicU64;
 
 use skirmish::env::Env;
-use skirmish::eval::{RecordTo, evaluate, play_episode_recorded};
+use skirmish::eval::{EvalSpec, RecordTo, evaluate, play_episode_recorded};
 use skirmish::players::Scripted;
+use skirmish::progress::Unwatched;
 use skirmish::recording::{Recorder, Recording, ScenarioSource, decode_action, encode_action};
 use skirmish::scenario::UnitTypes;
 
@@ -213,9 +214,13 @@ fn a_file_from_another_scenario_version_is_refused() {
 fn eval_records_what_it_scores() {
     let dir = common::fresh_dir("eval");
     let source = ScenarioSource::load("8m", &UnitTypes::shipped()).unwrap();
-    let progress = indicatif::ProgressBar::hidden();
     let make = |seed| Scripted::Ra.player(seed);
-    let plain = evaluate(&source.scenario, "RA", &make, 4, 9, 2, &progress, None).unwrap();
+    let spec = EvalSpec {
+        episodes: 4,
+        seed: 9,
+        threads: 2,
+    };
+    let plain = evaluate(&source.scenario, "RA", &make, spec, &Unwatched, None).unwrap();
     let record = RecordTo {
         dir: &dir,
         source: &source,
@@ -224,10 +229,8 @@ fn eval_records_what_it_scores() {
         &source.scenario,
         "RA",
         &make,
-        4,
-        9,
-        2,
-        &progress,
+        spec,
+        &Unwatched,
         Some(&record),
     )
     .unwrap();

@@ -114,7 +114,7 @@ fn check_loads(dir: &Path) {
 fn last_q_values(dir: &Path) -> Vec<skirmish::agent::greedy::QRow> {
     let device = burn::tensor::Device::flex();
     let model = Model::load_networks(dir, run::Networks::Last, &device).unwrap();
-    let scenario = model.adapt(&common::scenario("8m")).unwrap();
+    let scenario = model.adapt(&common::scenario("8m"));
     let policy = model.policy(&scenario);
     let states = common::observed_states("8m", &policy.input, 8);
     policy.q_values(&states.iter().collect::<Vec<_>>())

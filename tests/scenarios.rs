@@ -107,7 +107,7 @@ fn syntax_error_names_line() {
 }
 
 #[test]
-fn unknown_unit_type() {
+fn an_unknown_unit_type_is_named_beside_the_known_ones() {
     expect_error(
         "unit = \"Marine\"",
         "unit = \"Marin\"",
@@ -117,12 +117,12 @@ fn unknown_unit_type() {
 }
 
 #[test]
-fn wrong_type_for_a_number() {
+fn a_wrong_type_for_a_number_names_the_field() {
     expect_error("height = 16", "height = \"tall\"", "height", "");
 }
 
 #[test]
-fn impossible_values() {
+fn impossible_values_are_refused_with_file_line_and_field() {
     expect_error(
         "width = 22",
         "width = -22",
@@ -156,7 +156,7 @@ fn counts_that_cannot_fit_on_the_map() {
 }
 
 #[test]
-fn unknown_and_missing_fields() {
+fn unknown_and_missing_fields_are_named() {
     expect_error("width = 22", "widht = 22", "widht", "unknown field");
     let missing = GOOD.replace("time_limit_game_s = 45\n", "");
     let err = parse(&missing).unwrap_err();
@@ -195,7 +195,7 @@ fn expect_unit_error(find: &str, replace: &str, field: &str, message_part: &str)
 }
 
 #[test]
-fn unit_type_errors() {
+fn unit_type_file_errors_name_file_line_and_field() {
     assert_eq!(
         UnitTypes::parse("units.toml", MARINE).unwrap().types.len(),
         1

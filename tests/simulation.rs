@@ -4,7 +4,7 @@
 mod common;
 
 use bevy::math::Vec2;
-use common::{empty_field, scenario, unit};
+use common::{empty_field, scenario, unit, unit_state};
 use skirmish::scenario::{Mechanic, Mechanics, UnitType};
 use skirmish::sim::*;
 
@@ -23,10 +23,6 @@ fn bystander(sim: &mut Simulation, side: Side) -> bevy::prelude::Entity {
     sim.spawn_unit(&unit("Marine"), side, p)
 }
 
-fn get(sim: &mut Simulation, e: bevy::prelude::Entity) -> Option<UnitState> {
-    sim.units().into_iter().find(|u| u.entity == e)
-}
-
 fn run(sim: &mut Simulation, loops: u32) {
     for _ in 0..loops {
         assert_eq!(
@@ -38,7 +34,7 @@ fn run(sim: &mut Simulation, loops: u32) {
 }
 
 #[test]
-fn damage_arithmetic_stalker_vs_marine() {
+fn stalker_and_marine_damage_follow_sc2_arithmetic() {
     let stalker = unit("Stalker");
     let marine = unit("Marine");
     let weapon = |u: &UnitType| Weapon {
@@ -87,7 +83,10 @@ fn damage_arithmetic_stalker_vs_marine() {
     // Both attacks start in loop 0; the Stalker's damage point (0.167 game seconds) is 3
     // loops, the Marine's (0.05) 1: one hit each lands by loop 3.
     run(&mut sim, 4);
-    let (ms, ss) = (get(&mut sim, m).unwrap(), get(&mut sim, s).unwrap());
+    let (ms, ss) = (
+        unit_state(&mut sim, m).unwrap(),
+        unit_state(&mut sim, s).unwrap(),
+    );
     assert_eq!(ms.health.current, 45.0 - 13.0);
     assert_eq!((ss.shields.current, ss.health.current), (80.0 - 6.0, 80.0));
 }
@@ -103,7 +102,10 @@ fn range_is_edge_to_edge() {
         let a = sim.spawn_unit(&marine, Side::Player, Vec2::new(8.0, 8.0));
         let b = sim.spawn_unit(&marine, Side::Enemy, Vec2::new(8.0 + distance, 8.0));
         run(&mut sim, 30);
-        let (a, b) = (get(&mut sim, a).unwrap(), get(&mut sim, b).unwrap());
+        let (a, b) = (
+            unit_state(&mut sim, a).unwrap(),
+            unit_state(&mut sim, b).unwrap(),
+        );
         assert_eq!(
             a.health.current < 45.0 && b.health.current < 45.0,
             expect_fire,
@@ -126,7 +128,7 @@ fn cooldown_jitter_stays_within_bounds() {
     let mut shots = Vec::new();
     for t in 0..3000u32 {
         run(&mut sim, 1);
-        let h = get(&mut sim, target).unwrap().health.current;
+        let h = unit_state(&mut sim, target).unwrap().health.current;
         if h < last_health {
             shots.push(t);
         }
@@ -146,7 +148,7 @@ fn cooldown_jitter_stays_within_bounds() {
 }
 
 #[test]
-fn attack_on_friend_then_shield_and_zerg_regeneration() {
+fn friends_can_be_attacked_and_shields_and_zerg_health_regenerate() {
     let mut sim = sandbox();
     let marine = sim.spawn_unit(&unit("Marine"), Side::Player, Vec2::new(8.0, 8.0));
     let other_marine = sim.spawn_unit(&unit("Marine"), Side::Player, Vec2::new(7.0, 8.0));
@@ -158,12 +160,12 @@ fn attack_on_friend_then_shield_and_zerg_regeneration() {
     // The attacks start in loop 0 and land at the Marines' damage point, loop 1.
     run(&mut sim, 2);
     assert_eq!(
-        get(&mut sim, stalker).unwrap().shields.current,
+        unit_state(&mut sim, stalker).unwrap().shields.current,
         74.0,
         "AttackUnit on a friend damages it"
     );
     // 6 damage, then already one loop of zerg regeneration.
-    let hydra_health = get(&mut sim, hydra).unwrap().health.current;
+    let hydra_health = unit_state(&mut sim, hydra).unwrap().health.current;
     assert!(
         (hydra_health - (84.0 + 0.38 / 22.4)).abs() < 1e-4,
         "{hydra_health}"
@@ -172,23 +174,23 @@ fn attack_on_friend_then_shield_and_zerg_regeneration() {
     sim.order(other_marine, Order::Idle).unwrap();
     // The Stalker was hit in loop 1: no regeneration until 160 loops have passed.
     run(&mut sim, 159);
-    assert_eq!(get(&mut sim, stalker).unwrap().shields.current, 74.0);
+    assert_eq!(unit_state(&mut sim, stalker).unwrap().shields.current, 74.0);
     run(&mut sim, 40);
-    let shields = get(&mut sim, stalker).unwrap().shields.current;
+    let shields = unit_state(&mut sim, stalker).unwrap().shields.current;
     let expected = 74.0 + 40.0 * 2.8 / 22.4; // 2.8 per second after the delay
     assert!(
         (shields - expected).abs() < 0.2,
         "shields {shields}, expected about {expected}"
     );
     // Zerg: 0.38 hp per second, always.
-    let hydra_health = get(&mut sim, hydra).unwrap().health.current;
+    let hydra_health = unit_state(&mut sim, hydra).unwrap().health.current;
     let expected = 84.0 + 0.38 * 200.0 / 22.4;
     assert!(
         (hydra_health - expected).abs() < 0.05,
         "hydralisk {hydra_health}, expected {expected}"
     );
     // Friendly fire provokes no retaliation.
-    assert_eq!(get(&mut sim, stalker).unwrap().target, None);
+    assert_eq!(unit_state(&mut sim, stalker).unwrap().target, None);
 }
 
 /// Two Marines at 5 hp, each one shot from death, firing at each other: their attacks
@@ -278,7 +280,7 @@ fn move_ignores_enemies_while_attack_move_engages() {
         for _ in 0..80 {
             sim.advance(1);
         }
-        let sentry_health = get(&mut sim, sentry).map_or(0.0, |u| u.health.current);
+        let sentry_health = unit_state(&mut sim, sentry).map_or(0.0, |u| u.health.current);
         if attack {
             assert!(
                 sentry_health < 45.0,
@@ -286,7 +288,7 @@ fn move_ignores_enemies_while_attack_move_engages() {
             );
         } else {
             assert_eq!(sentry_health, 45.0, "move never fires");
-            let r = get(&mut sim, runner).unwrap();
+            let r = unit_state(&mut sim, runner).unwrap();
             assert!(r.position.x > 10.0, "the runner kept going: {}", r.position);
         }
     }
@@ -301,8 +303,8 @@ fn idle_units_acquire_respond_and_call_for_help() {
     sim.order(walker, Order::Move(Vec2::new(10.0, 8.0)))
         .unwrap();
     run(&mut sim, 60);
-    assert_eq!(get(&mut sim, guard).unwrap().target, Some(walker));
-    assert!(get(&mut sim, walker).unwrap().health.current < 45.0);
+    assert_eq!(unit_state(&mut sim, guard).unwrap().target, Some(walker));
+    assert!(unit_state(&mut sim, walker).unwrap().health.current < 45.0);
 
     // Response: a Stalker shoots from 6, beyond the Marines' acquire range of 5; the victim
     // and an ally within the help radius both go for it.
@@ -314,17 +316,17 @@ fn idle_units_acquire_respond_and_call_for_help() {
     sim.order(stalker, Order::AttackUnit(victim)).unwrap();
     // The Stalker's shot lands in loop 3 (its damage point); the Marines answer in loop 4.
     run(&mut sim, 5);
-    assert!(get(&mut sim, victim).unwrap().health.current < 45.0);
-    assert_eq!(get(&mut sim, victim).unwrap().target, Some(stalker));
-    assert_eq!(get(&mut sim, ally).unwrap().target, Some(stalker));
+    assert!(unit_state(&mut sim, victim).unwrap().health.current < 45.0);
+    assert_eq!(unit_state(&mut sim, victim).unwrap().target, Some(stalker));
+    assert_eq!(unit_state(&mut sim, ally).unwrap().target, Some(stalker));
     assert_eq!(
-        get(&mut sim, far).unwrap().target,
+        unit_state(&mut sim, far).unwrap().target,
         None,
         "beyond the help radius"
     );
     run(&mut sim, 30);
     assert!(
-        get(&mut sim, stalker).unwrap().shields.current < 80.0,
+        unit_state(&mut sim, stalker).unwrap().shields.current < 80.0,
         "the Marines closed in and fired"
     );
 }
@@ -374,8 +376,11 @@ fn zerglings_surround_a_target_rather_than_stack() {
         sim.order(l, Order::AttackUnit(target)).unwrap();
     }
     run(&mut sim, 150);
-    let centre = get(&mut sim, target).unwrap().position;
-    let states: Vec<_> = lings.iter().map(|&l| get(&mut sim, l).unwrap()).collect();
+    let centre = unit_state(&mut sim, target).unwrap().position;
+    let states: Vec<_> = lings
+        .iter()
+        .map(|&l| unit_state(&mut sim, l).unwrap())
+        .collect();
     let attacking: Vec<_> = states
         .iter()
         .filter(|z| {
@@ -425,7 +430,7 @@ fn episode_hashes(seed: u64) -> (Vec<u64>, Vec<Vec2>) {
 }
 
 #[test]
-fn same_seed_same_trajectory_different_seed_different_layout() {
+fn the_same_seed_repeats_the_trajectory_and_another_changes_the_layout() {
     let (a, start_a) = episode_hashes(11);
     let (b, start_b) = episode_hashes(11);
     assert!(a.len() > 100, "a full 32m episode");

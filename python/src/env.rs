@@ -23,7 +23,7 @@ pub fn checked(
     replace_invalid: bool,
 ) -> Result<(Action, Option<String>)> {
     let checked = parsed.and_then(|action| {
-        env.validate(&action)?;
+        env.check_action(&action)?;
         Ok(action)
     });
     match checked {

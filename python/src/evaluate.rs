@@ -5,7 +5,9 @@ use std::sync::{Arc, Mutex};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use skirmish::eval::EvalSpec;
 use skirmish::players::{Player, Scripted};
+use skirmish::progress::Unwatched;
 
 use crate::error::{Error, Result, guarded, locked};
 use crate::players::CallablePlayer;
@@ -29,23 +31,15 @@ pub fn evaluate<'py>(
             return Err(Error::value("episodes must be at least 1"));
         }
         let s = &scenario.scenario;
-        let progress = indicatif::ProgressBar::hidden();
-        let threads = threads.max(1);
+        let spec = EvalSpec {
+            episodes,
+            seed,
+            threads: threads.max(1),
+        };
         let row = if let Ok(kind) = player.extract::<String>() {
             let kind = Scripted::from_name(&kind)?;
             let make = |seed| kind.player(seed);
-            py.detach(|| {
-                skirmish::eval::evaluate(
-                    s,
-                    kind.name(),
-                    &make,
-                    episodes,
-                    seed,
-                    threads,
-                    &progress,
-                    None,
-                )
-            })?
+            py.detach(|| skirmish::eval::evaluate(s, kind.name(), &make, spec, &Unwatched, None))?
         } else {
             if !player.is_callable() {
                 return Err(Error::value(
@@ -61,9 +55,8 @@ pub fn evaluate<'py>(
                     error: error.clone(),
                 })
             };
-            let result = py.detach(|| {
-                skirmish::eval::evaluate(s, &label, &make, episodes, seed, threads, &progress, None)
-            });
+            let result =
+                py.detach(|| skirmish::eval::evaluate(s, &label, &make, spec, &Unwatched, None));
             if let Some(e) = locked(&error)?.take() {
                 return Err(e);
             }

@@ -2,8 +2,9 @@
 
 use burn::tensor::{Device, Int, Tensor, TensorData};
 
-use super::action::{COMPONENTS, used_components};
-use super::config::NetworkConfig;
+use super::action::{COMPONENTS, FUNCTION, SCREEN, SCREEN2, used_components};
+use super::config::{NetworkConfig, ScreenHeads};
+use super::replay::Transition;
 use crate::env::{Observation, SparseState};
 use crate::scenario::FeatureConfig;
 
@@ -32,6 +33,66 @@ impl InputSpec {
     /// An observation in the form the network takes and replay memory keeps.
     pub(crate) fn state(&self, observation: &Observation) -> SparseState {
         SparseState::from_compact(&observation.compact(&self.features))
+    }
+}
+
+/// A replay sample as the update reads it: states as tensors, the taken actions as
+/// output indices and masks, returns, terminals and importance weights.
+pub struct TransitionBatch {
+    /// `[B, C, S, S]`: s, on the training (autodiff) device.
+    pub states: Tensor<4>,
+    /// `[B, C, S, S]`: s', on the plain device (the targets take no gradient).
+    pub next_states: Tensor<4>,
+    /// Functions available in each s', one bit per `FunctionId::ALL` index.
+    pub next_available: Vec<u8>,
+    /// Per component, each transition's output index of the action taken
+    /// (`ComponentAction::output_index`).
+    pub taken: [Vec<usize>; COMPONENTS],
+    /// `[B, COMPONENTS]`: m_d, 1.0 for the components the taken function uses.
+    pub taken_mask: Tensor<2>,
+    /// `[B]`: the (n-step) return before bootstrapping.
+    pub reward: Tensor<1>,
+    /// `[B]`: 1.0 where s' is terminal.
+    pub terminal: Tensor<1>,
+    /// `[B]`: importance weights.
+    pub weight: Tensor<1>,
+}
+
+impl TransitionBatch {
+    /// `transitions` with their importance weights, for a network with `input` and
+    /// `heads`, on `device` (an autodiff device).
+    pub fn from_transitions(
+        transitions: &[&Transition],
+        weights: &[f32],
+        input: &InputSpec,
+        heads: ScreenHeads,
+        device: &Device,
+    ) -> Self {
+        let pixels = input.size * input.size;
+        Self {
+            states: state_batch(transitions.iter().map(|t| &*t.state), input, device),
+            next_states: state_batch(
+                transitions.iter().map(|t| &*t.next_state),
+                input,
+                &device.clone().inner(),
+            ),
+            next_available: transitions.iter().map(|t| t.next_available).collect(),
+            taken: [FUNCTION, SCREEN, SCREEN2].map(|d| {
+                transitions
+                    .iter()
+                    .map(|t| t.action.output_index(d, heads, pixels))
+                    .collect()
+            }),
+            taken_mask: rows(
+                transitions
+                    .iter()
+                    .map(|t| component_mask(t.action.function)),
+                device,
+            ),
+            reward: vector(transitions.iter().map(|t| t.reward), device),
+            terminal: vector(transitions.iter().map(|t| f32::from(t.terminal)), device),
+            weight: vector(weights.iter().copied(), device),
+        }
     }
 }
 

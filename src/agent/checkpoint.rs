@@ -19,6 +19,7 @@ use super::run::{
 use super::train::{BestNetworks, STOPPED, Trainer};
 use crate::env::{Env, SparseState, VecEnv};
 use crate::eval::EvalRow;
+use crate::progress::Progress;
 
 impl Trainer {
     /// Saves the networks and, until the run is finished, what resuming needs; unless the
@@ -251,7 +252,7 @@ pub enum Resumed {
 /// if it stopped before its first (nothing was saved to continue from); or, finished but
 /// not evaluated, its evaluation only. `options` must give the run's recorded
 /// configuration: another one is refused, naming what differs.
-pub fn resume(options: TrainOptions, progress: &indicatif::ProgressBar) -> anyhow::Result<Resumed> {
+pub fn resume(options: TrainOptions, progress: &dyn Progress) -> anyhow::Result<Resumed> {
     let dir = recorded_run_dir(&options)?;
     match run::read_checkpoint(&dir)? {
         Some(info) if info.finished && dir.join(EVAL_FILE).exists() => {

@@ -5,7 +5,7 @@
 //! sizes these networks use (docs/results.md, "Training speed"). Here each image is one
 //! im2col and one `gemm` product per pass, images in parallel, buffers reused per thread,
 //! and every sum in a fixed order, so results do not depend on the thread count. Other
-//! devices (wgpu) keep burn's own convolution: [`conv_same`] picks.
+//! devices (wgpu) keep burn's own convolution: `conv_same` picks.
 
 use std::cell::RefCell;
 

@@ -5,8 +5,9 @@ use serde::{Deserialize, Serialize};
 
 use super::options::TrainOptions;
 use super::policy::{DqnPlayer, Policy};
-use super::run::{self, EVAL_FILE};
-use crate::eval::{self, EvalRow};
+use super::run::{self, EVAL_FILE, Model};
+use crate::eval::{self, Contender, EvalRow, EvalSpec};
+use crate::progress::Unwatched;
 use crate::scenario::Scenario;
 
 /// Validation episodes come from this salt of the run's seed: a random stream apart from
@@ -71,15 +72,12 @@ fn greedy_rows(
         .iter()
         .map(|scenario| {
             let scenario = options.config.network.observe(scenario);
-            evaluate_policy(
-                policy,
-                &scenario,
-                "trained",
+            let spec = EvalSpec {
                 episodes,
                 seed,
-                0.0,
-                options.threads,
-            )
+                threads: options.threads,
+            };
+            evaluate_policy(policy, &scenario, "trained", spec, 0.0)
         })
         .collect()
 }
@@ -90,16 +88,24 @@ pub fn evaluate_policy(
     policy: &Policy,
     scenario: &Scenario,
     name: &str,
-    episodes: u32,
-    seed: u64,
+    spec: EvalSpec,
     epsilon: f64,
-    threads: usize,
 ) -> anyhow::Result<EvalRow> {
     let make = DqnPlayer::factory(name.to_string(), policy.clone(), epsilon);
-    let progress = indicatif::ProgressBar::hidden();
     Ok(eval::evaluate(
-        scenario, name, &make, episodes, seed, threads, &progress, None,
+        scenario, name, &make, spec, &Unwatched, None,
     )?)
+}
+
+impl<'a> Contender<'a> {
+    /// A trained model as a score table's contender, acting epsilon-greedily.
+    pub fn model(name: String, model: &'a Model, epsilon: f64) -> Self {
+        Contender::new(name.clone(), move |scenario| {
+            let adapted = model.adapt(scenario);
+            let players = DqnPlayer::factory(name.clone(), model.policy(&adapted), epsilon);
+            Ok((adapted, Box::new(players)))
+        })
+    }
 }
 
 /// The greedy evaluation that ends a run: on every training scenario, written to the run

@@ -37,21 +37,36 @@ pub struct Greedy {
     pub scores: [f32; FunctionId::ALL.len()],
 }
 
-/// For `ties` arguments: exact ties go to the first index.
-pub(crate) fn first_of_ties() -> Option<&'static mut rand_pcg::Pcg64Mcg> {
-    None
+/// How exact ties between greedy values are broken.
+pub enum Ties<'a> {
+    /// The first index wins.
+    First,
+    /// A uniformly random one of the tied indices wins.
+    Random(&'a mut dyn Rng),
 }
 
-/// Index of the largest value; exact ties go to the first index, or to a uniformly
-/// random one of them when `ties` is given.
-fn best_index(
-    values: &[f32],
-    allowed: impl Fn(usize) -> bool,
-    ties: Option<&mut impl Rng>,
-) -> usize {
+impl Ties<'_> {
+    /// Whether tie number `tied` (counted from 1, the standing best) takes the place.
+    fn take(&mut self, tied: u32) -> bool {
+        match self {
+            Ties::First => false,
+            Ties::Random(rng) => rng.random_range(0..tied) == 0,
+        }
+    }
+
+    /// The same rule again, for another pick in the same state.
+    fn reborrow(&mut self) -> Ties<'_> {
+        match self {
+            Ties::First => Ties::First,
+            Ties::Random(rng) => Ties::Random(&mut **rng),
+        }
+    }
+}
+
+/// Index of the largest value among the allowed; exact ties are broken by `ties`.
+fn best_index(values: &[f32], allowed: impl Fn(usize) -> bool, mut ties: Ties) -> usize {
     let mut best: Option<usize> = None;
     let mut tied = 0u32;
-    let mut ties = ties;
     for (i, &v) in values.iter().enumerate() {
         if !allowed(i) {
             continue;
@@ -60,9 +75,7 @@ fn best_index(
             Some(b) if v < values[b] => {}
             Some(b) if v == values[b] => {
                 tied += 1;
-                if let Some(rng) = ties.as_deref_mut()
-                    && rng.random_range(0..tied) == 0
-                {
+                if ties.take(tied) {
                     best = Some(i);
                 }
             }
@@ -76,17 +89,21 @@ fn best_index(
 }
 
 impl GreedyRule {
+    /// The rule for a network whose screen is `screen_size` pixels square.
+    pub fn new(selection: Selection, heads: ScreenHeads, screen_size: usize) -> Self {
+        Self {
+            selection,
+            heads,
+            pixels: screen_size * screen_size,
+        }
+    }
+
     /// The best pixel of function `function`'s screen head and of screen2, by the chooser.
-    pub fn best_pixels(
-        &self,
-        chooser: &QRow,
-        function: u8,
-        mut ties: Option<&mut impl Rng>,
-    ) -> (u32, u32) {
+    pub fn best_pixels(&self, chooser: &QRow, function: u8, mut ties: Ties) -> (u32, u32) {
         let head = screen_head(function, self.heads) * self.pixels;
         let screen = &chooser[SCREEN][head..head + self.pixels];
         (
-            best_index(screen, |_| true, ties.as_deref_mut()) as u32,
+            best_index(screen, |_| true, ties.reborrow()) as u32,
             best_index(&chooser[SCREEN2], |_| true, ties) as u32,
         )
     }
@@ -98,12 +115,12 @@ impl GreedyRule {
         chooser: &QRow,
         evaluator: &QRow,
         available: u8,
-        mut ties: Option<&mut impl Rng>,
+        mut ties: Ties,
     ) -> Greedy {
         let functions = FunctionId::ALL.len();
         let candidates: Vec<(ComponentAction, [f32; COMPONENTS])> = (0..functions as u8)
             .map(|function| {
-                let (screen, screen2) = self.best_pixels(chooser, function, ties.as_deref_mut());
+                let (screen, screen2) = self.best_pixels(chooser, function, ties.reborrow());
                 let action = ComponentAction {
                     function,
                     screen,
@@ -149,11 +166,7 @@ mod tests {
     #[test]
     fn joint_selection_scores_each_function_by_its_components_valued_by_the_evaluator() {
         let pixels = 4;
-        let rule = |selection, heads| GreedyRule {
-            selection,
-            heads,
-            pixels,
-        };
+        let rule = |selection, heads| GreedyRule::new(selection, heads, 2);
         // Chooser: no_op 1.0 tops the function head; attack's best pixel is 2 (value 3.0).
         let chooser = q_row(
             [1.0, 0.0, 0.5, 0.4, 0.0],
@@ -161,12 +174,12 @@ mod tests {
             vec![0.0; 4],
         );
         let reference = rule(Selection::FunctionHead, ScreenHeads::Shared);
-        let greedy = reference.choose(&chooser, &chooser, 0b11111, first_of_ties());
+        let greedy = reference.choose(&chooser, &chooser, 0b11111, Ties::First);
         assert_eq!(greedy.action.function, 0, "the function head alone: no_op");
         // Joint, one network: attack = (0.4 + 3.0) / 2 = 1.7 beats no_op 1.0 and
         // select_rect (0 + 3 + 0) / 3 = 1.
         let joint = rule(Selection::Joint, ScreenHeads::Shared);
-        let greedy = joint.choose(&chooser, &chooser, 0b11111, first_of_ties());
+        let greedy = joint.choose(&chooser, &chooser, 0b11111, Ties::First);
         assert_eq!((greedy.action.function, greedy.action.screen), (3, 2));
         assert!(close(greedy.scores[3], 1.7, 1e-6) && close(greedy.scores[1], 1.0, 1e-6));
         assert_eq!(greedy.values, [0.4, 3.0, 0.0]);
@@ -176,10 +189,10 @@ mod tests {
             vec![0.0, 0.0, 0.2, 0.0],
             vec![0.0; 4],
         );
-        let greedy = joint.choose(&chooser, &evaluator, 0b11111, first_of_ties());
+        let greedy = joint.choose(&chooser, &evaluator, 0b11111, Ties::First);
         assert_eq!(greedy.action.function, 0, "(0.4 + 0.2) / 2 < 1");
         // Unavailable functions are never chosen, whatever their score.
-        let greedy = joint.choose(&chooser, &chooser, 0b00100, first_of_ties());
+        let greedy = joint.choose(&chooser, &chooser, 0b00100, Ties::First);
         assert_eq!(greedy.action.function, 2);
         // Per-function heads: attack reads head 1, move head 2, select_rect head 0.
         let per_function = rule(Selection::Joint, ScreenHeads::PerFunction);
@@ -187,21 +200,21 @@ mod tests {
         screen[pixels + 1] = 2.0; // attack's best: pixel 1
         screen[2 * pixels + 3] = 5.0; // move's best: pixel 3
         let q = q_row([0.0; 5], screen, vec![0.0; 4]);
-        let greedy = per_function.choose(&q, &q, 0b11111, first_of_ties());
+        let greedy = per_function.choose(&q, &q, 0b11111, Ties::First);
         assert_eq!((greedy.action.function, greedy.action.screen), (4, 3));
-        let greedy = per_function.choose(&q, &q, 0b01001, first_of_ties());
+        let greedy = per_function.choose(&q, &q, 0b01001, Ties::First);
         assert_eq!((greedy.action.function, greedy.action.screen), (3, 1));
     }
 
     #[test]
     fn exact_ties_go_to_the_first_index_or_spread_evenly_at_random() {
         let values = [1.0, 3.0, 0.0, 3.0, 3.0];
-        assert_eq!(best_index(&values, |_| true, first_of_ties()), 1);
-        assert_eq!(best_index(&values, |i| i != 1, first_of_ties()), 3);
+        assert_eq!(best_index(&values, |_| true, Ties::First), 1);
+        assert_eq!(best_index(&values, |i| i != 1, Ties::First), 3);
         let mut rng = Pcg64Mcg::seed_from_u64(4);
         let mut counts = [0u32; 5];
         for _ in 0..3000 {
-            counts[best_index(&values, |_| true, Some(&mut rng))] += 1;
+            counts[best_index(&values, |_| true, Ties::Random(&mut rng))] += 1;
         }
         assert_eq!(counts[0] + counts[2], 0);
         for i in [1, 3, 4] {

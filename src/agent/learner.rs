@@ -7,11 +7,10 @@ use burn::optim::decay::WeightDecayConfig;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord};
 use burn::tensor::{Bytes, Device, Tensor};
 
-use super::action::{COMPONENTS, FUNCTION, SCREEN, SCREEN2};
-use super::batch::InputSpec;
-use super::batch::{component_mask, index_column, rows, state_batch, vector};
+use super::action::COMPONENTS;
+use super::batch::{InputSpec, TransitionBatch, component_mask, index_column, rows};
 use super::config::{LearningConfig, LossFormula, ScreenHeads};
-use super::greedy::{Greedy, GreedyRule, first_of_ties};
+use super::greedy::{Greedy, GreedyRule, Ties};
 use super::network::{QNetwork, QValues};
 use super::replay::Transition;
 use super::timing::StepTimes;
@@ -190,83 +189,60 @@ impl Learner {
 
     /// The rule that picks greedy actions from this learner's networks.
     pub fn rule(&self) -> GreedyRule {
-        GreedyRule {
-            selection: self.config.selection,
-            heads: self.heads,
-            pixels: self.input.size * self.input.size,
-        }
+        GreedyRule::new(self.config.selection, self.heads, self.input.size)
     }
 
-    /// One gradient step on `batch` with importance weights `weights`; each part's wall
-    /// time is added to `times`.
-    pub fn learn(
-        &mut self,
-        batch: &[&Transition],
-        weights: &[f32],
-        times: &mut StepTimes,
-    ) -> BatchResult {
-        let device = self.device.clone();
-        let plain = device.clone().inner();
-        let rule = self.rule();
-        let (next_states, states) = StepTimes::time(&mut times.inputs, || {
-            (
-                state_batch(batch.iter().map(|t| &*t.next_state), &self.input, &plain),
-                state_batch(batch.iter().map(|t| &*t.state), &self.input, &device),
+    /// What the update needs of `transitions`, on this learner's device.
+    pub fn batch(&self, transitions: &[&Transition], weights: &[f32]) -> TransitionBatch {
+        TransitionBatch::from_transitions(
+            transitions,
+            weights,
+            &self.input,
+            self.heads,
+            &self.device,
+        )
+    }
+
+    /// a' in each s' by the greedy rule, chosen by the online network in double DQN and
+    /// by the target in plain DQN, valued by the target: it gives q'_d and m'_d.
+    fn next_actions(&self, next_states: Tensor<4>, available: &[u8]) -> Vec<Greedy> {
+        let (evaluator, chooser) = if self.config.double_dqn {
+            // The two passes side by side: much of a small network's pass is one-thread
+            // bookkeeping that the other core can overlap.
+            let online = self.online.valid();
+            rayon::join(
+                || self.target.forward(next_states.clone()).rows(),
+                || online.forward(next_states.clone()).rows(),
             )
-        });
+        } else {
+            let evaluator = self.target.forward(next_states).rows();
+            (evaluator.clone(), evaluator)
+        };
+        let rule = self.rule();
+        (chooser.iter().zip(&evaluator).zip(available))
+            .map(|((chooser, evaluator), &bits)| rule.choose(chooser, evaluator, bits, Ties::First))
+            .collect()
+    }
 
-        // a' in s' by the greedy rule (chosen by the online network in double DQN, by the
-        // target in plain DQN; valued by the target): q'_d and m'_d.
-        let next: Vec<Greedy> = StepTimes::time(&mut times.targets, || {
-            // The two networks' passes side by side: much of a small network's pass is
-            // one-thread bookkeeping that the other core can overlap.
-            let (evaluator, chooser) = if self.config.double_dqn {
-                let online = self.online.valid();
-                rayon::join(
-                    || self.target.forward(next_states.clone()).rows(),
-                    || online.forward(next_states.clone()).rows(),
-                )
-            } else {
-                let evaluator = self.target.forward(next_states).rows();
-                (evaluator.clone(), evaluator)
-            };
-            batch
-                .iter()
-                .enumerate()
-                .map(|(i, t)| {
-                    rule.choose(
-                        &chooser[i],
-                        &evaluator[i],
-                        t.next_available,
-                        first_of_ties(),
-                    )
-                })
-                .collect()
+    /// One gradient step on `batch`; each part's wall time is added to `times`.
+    pub fn learn(&mut self, batch: TransitionBatch, times: &mut StepTimes) -> BatchResult {
+        let device = &self.device;
+        let next = StepTimes::time(&mut times.targets, || {
+            self.next_actions(batch.next_states, &batch.next_available)
         });
-
-        // Q_d(s, a_d) of the online network and m_d.
         let (loss, td) = StepTimes::time(&mut times.forward, || {
-            let q = self.online.forward(states);
-            let taken = [FUNCTION, SCREEN, SCREEN2].map(|d| {
-                batch
-                    .iter()
-                    .map(|t| t.action.output_index(d, rule.heads, rule.pixels))
-                    .collect()
-            });
+            let q = self.online.forward(batch.states);
             let inputs = LossInputs {
-                taken_q: gather_components(&q, taken, &device),
-                next_q: rows(next.iter().map(|g| g.values), &device),
-                taken_mask: rows(
-                    batch.iter().map(|t| component_mask(t.action.function)),
-                    &device,
-                ),
+                taken_q: gather_components(&q, batch.taken, device),
+                next_q: rows(next.iter().map(|g| g.values), device),
+                taken_mask: batch.taken_mask,
                 next_mask: rows(
                     next.iter().map(|g| component_mask(g.action.function)),
-                    &device,
+                    device,
                 ),
-                reward: vector(batch.iter().map(|t| t.reward), &device),
-                terminal: vector(batch.iter().map(|t| f32::from(t.terminal)), &device),
-                weight: vector(weights.iter().copied(), &device),
+                reward: batch.reward,
+                terminal: batch.terminal,
+                weight: batch.weight,
             };
             let discount = self.config.discount.powi(self.config.n_step as i32);
             component_loss(self.config.loss, inputs, discount, self.config.huber_delta)

@@ -8,16 +8,23 @@
 //! validation already selects across its own steps. The choice looks at validation
 //! episodes only, so the delivered model is scored on episodes it was not chosen on.
 
+use std::ffi::OsString;
+use std::fs::File;
+use std::io::{Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 
 use super::evaluation::{Validation, first_best};
 use super::run::{
-    CONFIG_FILE, LEARNERS_FILE, LOCK_FILE, PARTIAL_SUFFIX, VALIDATION_FILE, write_atomic,
+    CONFIG_FILE, LEARNERS_FILE, LOCK_FILE, METRICS_FILE, PARTIAL_SUFFIX, VALIDATION_FILE,
+    write_atomic,
 };
 use crate::files::{read_json, read_toml_if_present};
+use crate::process::{LogFile, Supervisor};
+use crate::progress::Progress;
 
 /// What a learners run records in its directory ([`LEARNERS_FILE`]): written when it
 /// starts (the seeds) and again when it has delivered (the choice).
@@ -134,6 +141,72 @@ pub fn deliver_best_learner(dir: &Path) -> anyhow::Result<LearnersRecord> {
     record.chosen = Some(chosen);
     write_learners(dir, &record)?;
     Ok(record)
+}
+
+/// Runs this program once per argument list, all at once, learner i logging to
+/// [`learner_log`] (appended, so a resumed run keeps what came before); `progress`
+/// follows the learners' env steps summed. The learners die with this process.
+pub fn run_learners(
+    dir: &Path,
+    commands: &[Vec<OsString>],
+    progress: &dyn Progress,
+) -> anyhow::Result<()> {
+    let mut learners = Supervisor::of_this_program(LEARNER_POLL)?;
+    for (i, args) in commands.iter().enumerate() {
+        learners.spawn(i, args, &learner_log(dir, i), LogFile::Append)?;
+    }
+    progress.set_message(format!("logs: {}", learner_log(dir, 0).display()));
+    let watch = || {
+        let done = (0..commands.len())
+            .map(|i| trained_env_steps(&learner_dir(dir, i)))
+            .sum();
+        progress.set_position(done);
+    };
+    let mut failed = Vec::new();
+    while let Some(ended) = learners.next_ended(watch) {
+        let i = ended.key;
+        match ended.status {
+            Ok(status) if status.success() => {}
+            Ok(status) => failed.push(format!(
+                "learner {i} ({status}; its log: {})",
+                learner_log(dir, i).display()
+            )),
+            Err(e) => failed.push(format!("learner {i} (cannot be waited for: {e})")),
+        }
+    }
+    progress.finish();
+    anyhow::ensure!(
+        failed.is_empty(),
+        "failed: {}; the others ran to their end, and `skirmish train --resume {}` goes on \
+         from the failed ones' last checkpoints",
+        failed.join(", "),
+        dir.display()
+    );
+    Ok(())
+}
+
+/// How often running learners are looked at (and their progress read).
+const LEARNER_POLL: Duration = Duration::from_secs(1);
+
+/// How far a run has trained: the env step (the first field) of its metrics' last whole
+/// row, read from the file's end.
+fn trained_env_steps(dir: &Path) -> u64 {
+    let Ok(mut file) = File::open(dir.join(METRICS_FILE)) else {
+        return 0;
+    };
+    let tail = file.seek(SeekFrom::End(0)).unwrap_or(0).min(4096);
+    let mut text = String::new();
+    let read = file
+        .seek(SeekFrom::End(-(tail as i64)))
+        .and_then(|_| file.read_to_string(&mut text));
+    if read.is_err() {
+        return 0;
+    }
+    text.lines()
+        .rev()
+        .skip(usize::from(!text.ends_with('\n'))) // a row still being written
+        .find_map(|line| line.split(',').next()?.parse().ok())
+        .unwrap_or(0)
 }
 
 #[cfg(test)]

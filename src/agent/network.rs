@@ -441,7 +441,7 @@ mod tests {
         assert_eq!(q.components[0].dims(), [3, 5]);
         assert_eq!(q.components[1].dims(), [3, pixels]);
         assert_eq!(q.components[2].dims(), [3, pixels]);
-        let per_function = TrainConfig::tiny().with_options(true).network;
+        let per_function = TrainConfig::tiny().with_all_learner_options().network;
         let network = QNetwork::new(&per_function, input.channels, &device, 0);
         let q = network.forward(state_batch(states.iter(), &input, &device));
         assert_eq!(

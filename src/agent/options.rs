@@ -30,6 +30,30 @@ pub struct TrainOptions {
 }
 
 impl TrainOptions {
+    /// Options that train `run` on `scenarios` (its scenarios loaded, which decide the
+    /// feature layers), writing to `out` (`None`: nothing written), with `threads` worker
+    /// threads, on `device` (autodiff enabled).
+    pub fn new(
+        run: &RunConfig,
+        scenarios: Vec<Scenario>,
+        out: Option<PathBuf>,
+        threads: usize,
+        device: Device,
+    ) -> Self {
+        Self {
+            scenario_names: run.scenarios.clone(),
+            scenarios,
+            steps: run.steps,
+            seed: run.seed,
+            preset: run.preset.clone(),
+            config: run.train.clone(),
+            init_from: run.init_from.clone(),
+            out,
+            threads,
+            device,
+        }
+    }
+
     /// Each training scenario's hash as resolved (unit statistics included): what tells
     /// a resume that a scenario file changed since the run started.
     pub fn scenario_hashes(&self) -> Vec<String> {
@@ -42,24 +66,22 @@ impl TrainOptions {
     /// What the run directory's `config.toml` records for these options (at least one
     /// scenario needed).
     pub fn run_config(&self) -> RunConfig {
-        let features = self.scenarios[0].features.clone();
-        RunConfig {
-            scenarios: self.scenario_names.clone(),
-            steps: self.steps,
-            seed: self.seed,
-            preset: self.preset.clone(),
-            init_from: self.init_from.clone(),
-            channels: crate::env::channels(&features),
-            features,
-            train: self.config.clone(),
-        }
+        RunConfig::new(
+            self.scenario_names.clone(),
+            self.scenarios[0].features.clone(),
+            self.steps,
+            self.seed,
+            self.preset.clone(),
+            self.init_from.clone(),
+            self.config.clone(),
+        )
     }
 
     /// The network's input, or why these options cannot train.
     pub(super) fn input(&self) -> anyhow::Result<InputSpec> {
         anyhow::ensure!(!self.scenarios.is_empty(), "no scenario to train on");
         self.config
-            .validate()
+            .check()
             .map_err(|(field, message)| anyhow::anyhow!("configuration: {field}: {message}"))?;
         let features = self.scenarios[0].features.clone();
         for s in &self.scenarios {

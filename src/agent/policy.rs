@@ -9,7 +9,7 @@ use rand_pcg::Pcg64Mcg;
 use super::action::{COMPONENTS, ComponentAction, available_bits};
 use super::batch::{InputSpec, state_batch};
 use super::config::Selection;
-use super::greedy::{Greedy, GreedyRule, QRow, first_of_ties};
+use super::greedy::{Greedy, GreedyRule, QRow, Ties};
 use super::network::QNetwork;
 use crate::env::{Action, FunctionId, Observation, SparseState};
 use crate::players::Player;
@@ -110,9 +110,7 @@ impl Policy {
             .into_iter()
             .zip(available)
             .map(|((chooser, evaluator), &bits)| {
-                let greedy = self
-                    .rule
-                    .choose(&chooser, &evaluator, bits, first_of_ties());
+                let greedy = self.rule.choose(&chooser, &evaluator, bits, Ties::First);
                 (greedy, chooser)
             })
             .collect()
@@ -130,7 +128,10 @@ impl Policy {
             .into_iter()
             .zip(available)
             .map(|((chooser, evaluator), &bits)| {
-                let ties = exploration.random_ties.then_some(&mut *rng);
+                let ties = match exploration.random_ties {
+                    true => Ties::Random(&mut *rng),
+                    false => Ties::First,
+                };
                 let greedy = self.rule.choose(&chooser, &evaluator, bits, ties);
                 let explored = rng.random::<f64>() < exploration.epsilon;
                 let action = if explored {
@@ -166,9 +167,7 @@ impl Policy {
     ) -> ComponentAction {
         let mut action = random_action(available, self.input.size, rng);
         if keep_greedy_pixel > 0.0 {
-            let (screen, screen2) =
-                self.rule
-                    .best_pixels(chooser, action.function, first_of_ties());
+            let (screen, screen2) = self.rule.best_pixels(chooser, action.function, Ties::First);
             if rng.random_bool(keep_greedy_pixel) {
                 action.screen = screen;
             }

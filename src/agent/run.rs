@@ -76,6 +76,30 @@ pub struct RunConfig {
     pub train: TrainConfig,
 }
 
+impl RunConfig {
+    /// A run of `scenarios` (as given: names or files) observed with `features`.
+    pub fn new(
+        scenarios: Vec<String>,
+        features: FeatureConfig,
+        steps: u64,
+        seed: u64,
+        preset: String,
+        init_from: Option<PathBuf>,
+        train: TrainConfig,
+    ) -> Self {
+        Self {
+            scenarios,
+            steps,
+            seed,
+            preset,
+            init_from,
+            channels: crate::env::channels(&features),
+            features,
+            train,
+        }
+    }
+}
+
 /// Where the last checkpoint stands.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CheckpointInfo {
@@ -212,32 +236,27 @@ impl Model {
         })
     }
 
-    /// The scenario as this model sees it (its screen size), or why it cannot play it.
-    pub fn adapt(&self, scenario: &Scenario) -> anyhow::Result<Scenario> {
-        let channels = crate::env::channels(&scenario.features);
-        anyhow::ensure!(
-            channels == self.run.channels,
-            "{}: the model takes {} input channels, this scenario's features give {}",
-            scenario.name,
-            self.run.channels,
-            channels
-        );
-        Ok(self.run.train.network.observe(scenario))
+    /// The scenario as this model plays it: observed with the feature layers it was
+    /// trained on, at its network's screen size (so a model trained on one unit type
+    /// plays another's scenarios as it would its own).
+    pub fn adapt(&self, scenario: &Scenario) -> Scenario {
+        let mut scenario = self.run.train.network.observe(scenario);
+        scenario.features = self.run.features.clone();
+        scenario
     }
 
     /// The greedy policy, with the target network valuing its choices as in training.
     pub fn policy(&self, scenario: &Scenario) -> Policy {
         let network = &self.run.train.network;
-        let size = network.screen_size as usize;
         Policy::new(
             &self.network,
             self.target.as_ref(),
             InputSpec::new(scenario.features.clone(), network),
-            GreedyRule {
-                selection: self.run.train.learning.selection,
-                heads: network.screen_heads,
-                pixels: size * size,
-            },
+            GreedyRule::new(
+                self.run.train.learning.selection,
+                network.screen_heads,
+                network.screen_size as usize,
+            ),
         )
     }
 }

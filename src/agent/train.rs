@@ -53,6 +53,7 @@ use super::run;
 use super::timing::StepTimes;
 use crate::env::{SparseState, VecEnv};
 use crate::eval::EvalRow;
+use crate::progress::Progress;
 use crate::sim::Outcome;
 
 /// One training run: its envs stepped in lockstep by the epsilon-greedy policy, the replay
@@ -346,8 +347,13 @@ impl Trainer {
             let sample = StepTimes::time(&mut self.times.replay, || {
                 memory.sample(learning.batch_size, beta, rng)
             });
-            let batch: Vec<&Transition> = sample.indices.iter().map(|&i| memory.get(i)).collect();
-            let result = self.learner.learn(&batch, &sample.weights, &mut self.times);
+            let learner = &mut self.learner;
+            let batch = StepTimes::time(&mut self.times.inputs, || {
+                let transitions: Vec<&Transition> =
+                    sample.indices.iter().map(|&i| memory.get(i)).collect();
+                learner.batch(&transitions, &sample.weights)
+            });
+            let result = learner.learn(batch, &mut self.times);
             anyhow::ensure!(
                 result.loss.is_finite(),
                 "the loss became {} at env step {} (update {}); {STOPPED}",
@@ -381,10 +387,7 @@ impl Trainer {
     }
 
     /// Trains for the configured steps, checkpointing on the way, then evaluates greedily.
-    pub fn run(
-        mut self,
-        progress: &indicatif::ProgressBar,
-    ) -> anyhow::Result<(Trainer, Vec<EvalRow>)> {
+    pub fn run(mut self, progress: &dyn Progress) -> anyhow::Result<(Trainer, Vec<EvalRow>)> {
         let every = self.options.config.checkpoint_every;
         let validation = self.options.config.validation.clone();
         while self.env_steps < self.options.steps {

@@ -120,7 +120,8 @@ pub fn bench_checkpoint(
     let batch: Vec<&Transition> = (0..config.learning.batch_size)
         .map(|i| memory.get(i))
         .collect();
-    learner.learn(&batch, &vec![1.0; batch.len()], &mut Default::default());
+    let batch = learner.batch(&batch, &vec![1.0; batch.len()]);
+    learner.learn(batch, &mut Default::default());
 
     let dir =
         std::env::temp_dir().join(format!("skirmish-bench-checkpoint-{}", std::process::id()));

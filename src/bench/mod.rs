@@ -2,7 +2,7 @@
 //! text (`Display`) or as JSON (`Serialize`).
 //!
 //! - [`sim`]: simulation speed beside a bare-physics baseline.
-//! - [`env`]: environment speed, observations included.
+//! - [`env`](mod@env): environment speed, observations included.
 //! - `train`, `soak`, `checkpoint` (feature `learning`): training speed at a preset,
 //!   resident memory over a long run, a resumable checkpoint's size and write / read time.
 

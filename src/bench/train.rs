@@ -5,8 +5,9 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use crate::agent::run::RunConfig;
 use crate::agent::timing::StepTimes;
-use crate::agent::{TrainConfig, Trainer};
+use crate::agent::{TrainConfig, TrainOptions, Trainer};
 use crate::scenario::Scenario;
 
 #[derive(Debug, Clone, Serialize)]
@@ -140,16 +141,21 @@ pub(super) fn unrecorded_trainer(
     steps: u64,
     threads: usize,
 ) -> anyhow::Result<Trainer> {
-    Trainer::new(crate::agent::TrainOptions {
-        scenario_names: vec![scenario.name.clone()],
-        scenarios: vec![scenario.clone()],
+    let run = RunConfig::new(
+        vec![scenario.name.clone()],
+        scenario.features.clone(),
         steps,
-        seed: 0,
-        preset: preset.to_string(),
+        0,
+        preset.to_string(),
+        None,
         config,
-        init_from: None,
-        out: None,
+    );
+    let scenarios = vec![scenario.clone()];
+    Trainer::new(TrainOptions::new(
+        &run,
+        scenarios,
+        None,
         threads,
-        device: device.autodiff(),
-    })
+        device.autodiff(),
+    ))
 }

@@ -3,10 +3,11 @@ use std::time::Instant;
 
 use anyhow::Context as _;
 use clap::Args;
-use skirmish::agent::policy::DqnPlayer;
 use skirmish::agent::run::Networks;
 use skirmish::agent::{DeviceChoice, Model, device};
-use skirmish::eval::{Comparison, Contender, ReferenceTable, compare, markdown, score_table};
+use skirmish::eval::{
+    Comparison, Contender, EvalSpec, ReferenceTable, compare, markdown, score_table,
+};
 use skirmish::players::Scripted;
 use skirmish::recording::ScenarioSource;
 use skirmish::scenario::{Mechanic, expand_all};
@@ -132,12 +133,7 @@ pub fn run(args: EvalArgs, context: &Context) -> anyhow::Result<()> {
                 true => format!("{} (last)", dir.display()),
                 false => dir.display().to_string(),
             };
-            Contender::new(name.clone(), move |scenario| {
-                let adapted = model.adapt(scenario)?;
-                let policy = model.policy(&adapted);
-                let players = DqnPlayer::factory(name.clone(), policy, args.epsilon);
-                Ok((adapted, Box::new(players)))
-            })
+            Contender::model(name, model, args.epsilon)
         }))
         .collect();
     let total = (sources.len() * contenders.len()) as u64 * args.episodes as u64;
@@ -146,9 +142,11 @@ pub fn run(args: EvalArgs, context: &Context) -> anyhow::Result<()> {
     let rows = score_table(
         &sources,
         &contenders,
-        args.episodes,
-        args.seed,
-        threads,
+        EvalSpec {
+            episodes: args.episodes,
+            seed: args.seed,
+            threads,
+        },
         &progress,
         args.record_dir.as_deref(),
     )?;

@@ -77,16 +77,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         unit_types,
     };
     // No command: `train` with all its defaults, its learners one per core.
-    let command = cli.command.unwrap_or_else(|| {
-        Cli::parse_from([
-            "skirmish",
-            "train",
-            "--learners",
-            train::DEFAULT_RUN_LEARNERS,
-        ])
+    let command = cli
         .command
-        .expect("the train command")
-    });
+        .unwrap_or_else(|| Command::Train(train::TrainArgs::default_run()));
     match command {
         Command::Simulate(args) => simulate::run(args, &context),
         Command::Train(args) => train::run(args, &context),

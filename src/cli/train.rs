@@ -1,16 +1,14 @@
 use std::ffi::OsString;
-use std::fs::File;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
 use std::time::Instant;
 
 use anyhow::Context as _;
-use clap::Args;
+use clap::{Args, Parser as _};
 use skirmish::agent::learners::{
-    LearnersRecord, deliver_best_learner, learner_dir, learner_log, learner_seeds, read_learners,
+    LearnersRecord, deliver_best_learner, learner_dir, learner_seeds, read_learners, run_learners,
     start_learners,
 };
-use skirmish::agent::run::{EVAL_FILE, METRICS_FILE, lock_run_dir, new_run_dir, read_run_config};
+use skirmish::agent::run::{EVAL_FILE, RunConfig, lock_run_dir, new_run_dir, read_run_config};
 use skirmish::agent::{DeviceChoice, Resumed, TrainConfig, TrainOptions, Trainer, device};
 use skirmish::eval::{EvalRow, markdown};
 use skirmish::files::read_json;
@@ -22,7 +20,7 @@ const DEFAULT_STEPS: u64 = 60_000;
 
 /// `cargo run --release` trains this many learners side by side: one per core of the
 /// 2-core machine it is sized for, in the wall time of one.
-pub const DEFAULT_RUN_LEARNERS: &str = "2";
+const DEFAULT_RUN_LEARNERS: usize = 2;
 
 #[derive(Args)]
 pub struct TrainArgs {
@@ -66,6 +64,19 @@ pub struct TrainArgs {
     learners: usize,
 }
 
+impl TrainArgs {
+    /// `train` with every default, its learners one per core.
+    pub fn default_run() -> Self {
+        let Some(super::Command::Train(mut args)) =
+            super::Cli::parse_from(["skirmish", "train"]).command
+        else {
+            unreachable!("`skirmish train` parses as the train command")
+        };
+        args.learners = DEFAULT_RUN_LEARNERS;
+        args
+    }
+}
+
 pub fn run(args: TrainArgs, context: &Context) -> anyhow::Result<()> {
     match &args.resume {
         Some(dir) => match read_learners(dir)? {
@@ -78,23 +89,26 @@ pub fn run(args: TrainArgs, context: &Context) -> anyhow::Result<()> {
 }
 
 /// The run the command line asks for.
-fn recipe(args: &TrainArgs) -> anyhow::Result<Recipe> {
+fn requested_run(args: &TrainArgs, context: &Context) -> anyhow::Result<RunConfig> {
     let mut config = TrainConfig::resolve(&args.preset, args.config.as_deref())?;
     if let Some(envs) = args.envs {
         config.envs = envs;
     }
-    Ok(Recipe {
-        scenarios: args.scenario.clone(),
-        steps: args.steps,
-        seed: args.seed,
-        preset: args.preset.clone(),
-        init_from: args.init_from.clone(),
+    let scenarios = context.scenarios(&args.scenario)?;
+    let first = scenarios.first().context("no scenario to train on")?;
+    Ok(RunConfig::new(
+        args.scenario.clone(),
+        first.features.clone(),
+        args.steps,
+        args.seed,
+        args.preset.clone(),
+        args.init_from.clone(),
         config,
-    })
+    ))
 }
 
 fn train(args: &TrainArgs, context: &Context) -> anyhow::Result<()> {
-    let run = recipe(args)?;
+    let run = requested_run(args, context)?;
     let out = new_run_dir(args.out.as_deref(), &run.scenarios, &run.preset, run.seed)?;
     let options = options(&run, &out, args, context)?;
     eprintln!(
@@ -113,15 +127,7 @@ fn train(args: &TrainArgs, context: &Context) -> anyhow::Result<()> {
 
 /// `train --resume DIR`: the run's recorded configuration, continued from its checkpoint.
 fn resume(dir: &Path, args: &TrainArgs, context: &Context) -> anyhow::Result<()> {
-    let recorded = read_run_config(dir)?;
-    let run = Recipe {
-        scenarios: recorded.scenarios,
-        steps: recorded.steps,
-        seed: recorded.seed,
-        preset: recorded.preset,
-        init_from: recorded.init_from,
-        config: recorded.train,
-    };
+    let run = read_run_config(dir)?;
     let options = options(&run, dir, args, context)?;
     let start = Instant::now();
     match skirmish::agent::resume(options, &progress_bar(run.steps, "env steps"))? {
@@ -146,15 +152,14 @@ fn resume(dir: &Path, args: &TrainArgs, context: &Context) -> anyhow::Result<()>
 /// own (one training per process keeps each run the same as when trained alone), then
 /// the best-validated one delivered.
 fn train_learners(args: &TrainArgs, context: &Context) -> anyhow::Result<()> {
-    let run = recipe(args)?;
+    let run = requested_run(args, context)?;
     anyhow::ensure!(
-        run.config.validation.every > 0,
+        run.train.validation.every > 0,
         "--learners {}: learners are chosen by their validations, and this configuration \
          has validation off (set `[validation] every` above 0 with --config)",
         args.learners
     );
     // What the learners would fail on, before anything is written.
-    context.scenarios(&run.scenarios)?;
     if let Some(from) = &run.init_from {
         read_run_config(from)?;
     }
@@ -163,7 +168,7 @@ fn train_learners(args: &TrainArgs, context: &Context) -> anyhow::Result<()> {
     start_learners(&out, &seeds)?;
     let _lock = lock_run_dir(&out)?;
     let threads = learner_threads(args, seeds.len());
-    let commands = seeds
+    let commands: Vec<Vec<OsString>> = seeds
         .iter()
         .enumerate()
         .map(|(i, seed)| {
@@ -195,7 +200,11 @@ fn train_learners(args: &TrainArgs, context: &Context) -> anyhow::Result<()> {
         out.display()
     );
     let start = Instant::now();
-    run_learners(&out, commands, run.steps * seeds.len() as u64)?;
+    run_learners(
+        &out,
+        &commands,
+        &progress_bar(run.steps * seeds.len() as u64, "env steps"),
+    )?;
     report_learners(&out, &run.scenarios, start)
 }
 
@@ -228,7 +237,7 @@ fn resume_learners(
         commands.push(command);
     }
     let start = Instant::now();
-    run_learners(dir, commands, steps)?;
+    run_learners(dir, &commands, &progress_bar(steps, "env steps"))?;
     report_learners(dir, &scenarios, start)
 }
 
@@ -247,97 +256,6 @@ fn learner_command(context: &Context, device: DeviceChoice, threads: usize) -> V
     command.extend(["train".into(), "--device".into(), device.name().into()]);
     command.extend(["--threads".into(), threads.to_string().into()]);
     command
-}
-
-/// The learners' processes while they run; dropped early (an error here) they are
-/// killed, so none goes on training unwatched. Ctrl-C reaches them itself.
-struct Learners(Vec<(usize, Child)>);
-
-impl Drop for Learners {
-    fn drop(&mut self) {
-        for (_, child) in &mut self.0 {
-            let _ = child.kill();
-            let _ = child.wait();
-        }
-    }
-}
-
-/// Runs this program once per command, all at once, learner i logging to
-/// [`learner_log`] (appended, so a resumed run keeps what came before), with one
-/// progress bar over the learners' env steps.
-fn run_learners(dir: &Path, commands: Vec<Vec<OsString>>, steps: u64) -> anyhow::Result<()> {
-    let program = std::env::current_exe().context("the path of this program")?;
-    let mut running = Learners(Vec::new());
-    for (i, args) in commands.iter().enumerate() {
-        let log_path = learner_log(dir, i);
-        let log = File::options()
-            .create(true)
-            .append(true)
-            .open(&log_path)
-            .with_context(|| format!("cannot write {}", log_path.display()))?;
-        let child = Command::new(&program)
-            .args(args)
-            .stdin(Stdio::null())
-            .stdout(log.try_clone()?)
-            .stderr(log)
-            .spawn()
-            .with_context(|| format!("cannot start {}", program.display()))?;
-        running.0.push((i, child));
-    }
-    let progress = progress_bar(steps, "env steps");
-    progress.set_message(format!("logs: {}", learner_log(dir, 0).display()));
-    let mut failed = Vec::new();
-    while !running.0.is_empty() {
-        std::thread::sleep(std::time::Duration::from_secs(1));
-        let mut still = Vec::new();
-        for (i, mut child) in std::mem::take(&mut running.0) {
-            match child.try_wait() {
-                Ok(None) => still.push((i, child)),
-                Ok(Some(status)) if status.success() => {}
-                Ok(Some(status)) => failed.push(format!(
-                    "learner {i} ({status}; its log: {})",
-                    learner_log(dir, i).display()
-                )),
-                Err(e) => failed.push(format!("learner {i} (cannot be waited for: {e})")),
-            }
-        }
-        running.0 = still;
-        let done = (0..commands.len())
-            .map(|i| learner_env_steps(&learner_dir(dir, i)))
-            .sum();
-        progress.set_position(done);
-    }
-    progress.finish_and_clear();
-    anyhow::ensure!(
-        failed.is_empty(),
-        "failed: {}; the others ran to their end, and `skirmish train --resume {}` goes on \
-         from the failed ones' last checkpoints",
-        failed.join(", "),
-        dir.display()
-    );
-    Ok(())
-}
-
-/// How far a learner has trained: the env step (the first field) of its metrics' last
-/// whole row, read from the file's end.
-fn learner_env_steps(dir: &Path) -> u64 {
-    use std::io::{Read, Seek, SeekFrom};
-    let Ok(mut file) = File::open(dir.join(METRICS_FILE)) else {
-        return 0;
-    };
-    let tail = file.seek(SeekFrom::End(0)).unwrap_or(0).min(4096);
-    let mut text = String::new();
-    let read = file
-        .seek(SeekFrom::End(-(tail as i64)))
-        .and_then(|_| file.read_to_string(&mut text));
-    if read.is_err() {
-        return 0;
-    }
-    text.lines()
-        .rev()
-        .skip(usize::from(!text.ends_with('\n'))) // a row still being written
-        .find_map(|line| line.split(',').next()?.parse().ok())
-        .unwrap_or(0)
 }
 
 /// The learners' validations, the delivered one, and its evaluation.
@@ -369,19 +287,9 @@ fn report_learners(dir: &Path, scenarios: &[String], start: Instant) -> anyhow::
     Ok(())
 }
 
-/// What a run trains: the command line's choice, or what a run directory recorded.
-struct Recipe {
-    scenarios: Vec<String>,
-    steps: u64,
-    seed: u64,
-    preset: String,
-    init_from: Option<PathBuf>,
-    config: TrainConfig,
-}
-
-/// The options a run trains with, on the device `--device` picks.
+/// The options `run` trains with, on the device `--device` picks.
 fn options(
-    run: &Recipe,
+    run: &RunConfig,
     out: &Path,
     args: &TrainArgs,
     context: &Context,
@@ -389,18 +297,14 @@ fn options(
     let scenarios = context.scenarios(&run.scenarios)?;
     let (device, line) = device::select(args.device)?;
     eprintln!("{line}");
-    Ok(TrainOptions {
+    let out = Some(out.to_path_buf());
+    Ok(TrainOptions::new(
+        run,
         scenarios,
-        scenario_names: run.scenarios.clone(),
-        steps: run.steps,
-        seed: run.seed,
-        preset: run.preset.clone(),
-        config: run.config.clone(),
-        init_from: run.init_from.clone(),
-        out: Some(out.to_path_buf()),
-        threads: threads(args.threads),
-        device: device.autodiff(),
-    })
+        out,
+        threads(args.threads),
+        device.autodiff(),
+    ))
 }
 
 fn report(trainer: &Trainer, rows: &[EvalRow], out: &Path, scenarios: &[String], start: Instant) {

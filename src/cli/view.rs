@@ -8,10 +8,10 @@ use skirmish::recording::Recording;
 use super::Context;
 
 #[cfg(feature = "viewer")]
-type Speed = skirmish::viewer::Speed;
+type PlaybackSpeed = skirmish::viewer::PlaybackSpeed;
 /// Without the viewer the speed is never used; the commands only say why.
 #[cfg(not(feature = "viewer"))]
-type Speed = String;
+type PlaybackSpeed = String;
 
 #[derive(Args)]
 pub struct WatchArgs {
@@ -33,7 +33,7 @@ pub struct WatchArgs {
     seed: u64,
     /// 1, 2, 4, 8, 16 (times real time, 22.4 game loops/s) or max (as fast as possible).
     #[arg(long, default_value = "1")]
-    speed: Speed,
+    speed: PlaybackSpeed,
     /// Write the episodes to this recording file (rewritten after every episode).
     #[arg(long)]
     record: Option<PathBuf>,
@@ -58,7 +58,7 @@ pub struct ReplayArgs {
     /// A recording written by `watch --record` or `eval --record-dir`.
     file: PathBuf,
     #[arg(long, default_value = "1")]
-    speed: Speed,
+    speed: PlaybackSpeed,
     #[arg(long)]
     paused: bool,
     /// Quit after this many seconds.

@@ -320,7 +320,7 @@ impl Env {
         if self.episode_over {
             return Ok(self.reset());
         }
-        self.validate(action)?;
+        self.check_action(action)?;
         self.apply(action);
         self.fresh = false;
         let status = self.sim.advance_observed(self.step_mul, after_loop);
@@ -364,7 +364,7 @@ impl Env {
         self.spare = Some(std::mem::replace(&mut self.observation, next));
     }
 
-    pub fn validate(&self, action: &Action) -> Result<(), ActionError> {
+    pub fn check_action(&self, action: &Action) -> Result<(), ActionError> {
         let obs = &self.observation;
         if !obs.is_available(action.function) {
             let available = obs

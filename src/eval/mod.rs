@@ -1,22 +1,24 @@
 //! Evaluation: players on scenarios, N episodes each, as a score table (recorded episode
-//! by episode when asked, `eval --record-dir`); [`compare`] sets it beside a reference
-//! table.
+//! by episode when asked, `eval --record-dir`); [`compare`] sets it beside a
+//! [`reference`](mod@reference) table.
 
 pub mod compare;
+pub mod reference;
 
 use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use indicatif::ProgressBar;
 use serde::{Deserialize, Serialize};
 
 use crate::env::{ActionError, Env, VecEnv, env_seed};
 use crate::players::{Player, Scripted};
+use crate::progress::Progress;
 use crate::recording::{Recorder, ScenarioSource};
 use crate::scenario::Scenario;
 use crate::sim::{Outcome, OutcomeCounts};
 
-pub use compare::{Comparison, ReferenceTable};
+pub use compare::Comparison;
+pub use reference::ReferenceTable;
 
 /// Episodes of one evaluation are spread over this many environments, env i playing
 /// episodes i, i + LANES, ...: a fixed split, so results do not depend on threads.
@@ -51,6 +53,15 @@ impl EvalRow {
     }
 }
 
+/// How an evaluation is played: its episode count, the seed its episodes are drawn from,
+/// and the worker threads (which do not change the results).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EvalSpec {
+    pub episodes: u32,
+    pub seed: u64,
+    pub threads: usize,
+}
+
 /// Where [`evaluate`] writes its recordings: one file per lane,
 /// `DIR/<scenario>-<player>-lane<NN>.json`, holding that lane's episodes in order.
 pub struct RecordTo<'a> {
@@ -66,19 +77,22 @@ pub enum EvalError {
     Record(anyhow::Error),
 }
 
-/// Plays `episodes` episodes of `scenario`, each lane with its own player from
+/// Plays `spec.episodes` episodes of `scenario`, each lane with its own player from
 /// `make_player(seed)`, and counts the outcomes; records every episode when `record` is
 /// given (the results are the same).
 pub fn evaluate(
     scenario: &Scenario,
     player_name: &str,
     make_player: &(dyn Fn(u64) -> Box<dyn Player> + Sync),
-    episodes: u32,
-    seed: u64,
-    threads: usize,
-    progress: &ProgressBar,
+    spec: EvalSpec,
+    progress: &dyn Progress,
     record: Option<&RecordTo>,
 ) -> Result<EvalRow, EvalError> {
+    let EvalSpec {
+        episodes,
+        seed,
+        threads,
+    } = spec;
     let lanes = LANES.min(episodes as usize).max(1);
     let mut envs = VecEnv::new(scenario, lanes, seed, threads);
     let agent_steps = AtomicU64::new(0);
@@ -138,18 +152,29 @@ impl<'a> Contender<'a> {
             Ok((scenario.clone(), Box::new(move |seed| player.player(seed))))
         })
     }
+
+    /// This contender's score table row on `scenario`.
+    pub fn play(
+        &self,
+        scenario: &Scenario,
+        spec: EvalSpec,
+        progress: &dyn Progress,
+        record: Option<&RecordTo>,
+    ) -> anyhow::Result<EvalRow> {
+        let (scenario, players) = (self.prepare)(scenario)?;
+        Ok(evaluate(
+            &scenario, &self.name, &players, spec, progress, record,
+        )?)
+    }
 }
 
-/// Every contender on every scenario, `episodes` each, in that order (the scenario the
-/// outer loop); recordings go to `record_dir` when given.
-#[allow(clippy::too_many_arguments)]
+/// Every contender on every scenario, `spec.episodes` each, in that order (the scenario
+/// the outer loop); recordings go to `record_dir` when given.
 pub fn score_table(
     sources: &[ScenarioSource],
     contenders: &[Contender],
-    episodes: u32,
-    seed: u64,
-    threads: usize,
-    progress: &ProgressBar,
+    spec: EvalSpec,
+    progress: &dyn Progress,
     record_dir: Option<&Path>,
 ) -> anyhow::Result<Vec<EvalRow>> {
     let mut rows = Vec::new();
@@ -157,17 +182,7 @@ pub fn score_table(
         let record = record_dir.map(|dir| RecordTo { dir, source });
         for contender in contenders {
             progress.set_message(format!("{} {}", source.scenario.name, contender.name));
-            let (scenario, players) = (contender.prepare)(&source.scenario)?;
-            rows.push(evaluate(
-                &scenario,
-                &contender.name,
-                &players,
-                episodes,
-                seed,
-                threads,
-                progress,
-                record.as_ref(),
-            )?);
+            rows.push(contender.play(&source.scenario, spec, progress, record.as_ref())?);
         }
     }
     Ok(rows)

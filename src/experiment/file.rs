@@ -98,7 +98,7 @@ fn one() -> u32 {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum Selection {
+pub enum StageSelection {
     /// Every model continues.
     All,
     /// The best model on the stage's own scenarios seeds `copies` models.
@@ -109,13 +109,13 @@ pub enum Selection {
     TopK,
 }
 
-impl Selection {
+impl StageSelection {
     pub fn name(self) -> &'static str {
         match self {
-            Selection::All => "all",
-            Selection::BestOnCurrent => "best_on_current",
-            Selection::BestOnNext => "best_on_next",
-            Selection::TopK => "top_k",
+            StageSelection::All => "all",
+            StageSelection::BestOnCurrent => "best_on_current",
+            StageSelection::BestOnNext => "best_on_next",
+            StageSelection::TopK => "top_k",
         }
     }
 }
@@ -127,7 +127,7 @@ pub struct CurriculumSpec {
     /// Models of the first stage.
     #[serde(default = "one")]
     pub replicates: u32,
-    pub select: Selection,
+    pub select: StageSelection,
     /// Models after each selection (`best_on_*`: copies of the best; `top_k`: k). Default:
     /// `replicates`.
     pub copies: Option<Spanned<u32>>,
@@ -232,6 +232,16 @@ impl ExperimentFile {
             seen.push(name.get_ref());
             self.check_training(source, training, &format!("{kind} {}", name.get_ref()))?;
         }
+        self.check_runs(source)?;
+        self.check_curricula(source)?;
+        self.check_evaluations(source)
+    }
+
+    /// Each run's counts, exploration and `init_from`.
+    fn check_runs(&self, source: &Source) -> Result<(), AssetError> {
+        let fail = |span: Range<usize>, field: &str, message: String| {
+            Err(source.error(span, field, message))
+        };
         for (index, run) in self.runs.iter().enumerate() {
             let field = |f: &str| format!("run {}: {f}", run.name.get_ref());
             if run.scenarios.is_empty() || run.steps == 0 || run.replicates == 0 {
@@ -276,6 +286,14 @@ impl ExperimentFile {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// Each curriculum's stages, replicates and selection.
+    fn check_curricula(&self, source: &Source) -> Result<(), AssetError> {
+        let fail = |span: Range<usize>, field: &str, message: String| {
+            Err(source.error(span, field, message))
+        };
         for curriculum in &self.curricula {
             let field = |f: &str| format!("curriculum {}: {f}", curriculum.name.get_ref());
             let stages = curriculum.stages.get_ref();
@@ -311,8 +329,8 @@ impl ExperimentFile {
             if let Some(copies) = &curriculum.copies {
                 let k = *copies.get_ref();
                 let bad = match curriculum.select {
-                    Selection::All => Some("`all` keeps every model; copies does not apply"),
-                    Selection::TopK if k == 0 || k > curriculum.replicates => {
+                    StageSelection::All => Some("`all` keeps every model; copies does not apply"),
+                    StageSelection::TopK if k == 0 || k > curriculum.replicates => {
                         Some("top_k needs 1 <= copies <= replicates")
                     }
                     _ if k == 0 => Some("must be positive"),
@@ -323,6 +341,14 @@ impl ExperimentFile {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// Each evaluation's models (declared ones), scenarios and episodes.
+    fn check_evaluations(&self, source: &Source) -> Result<(), AssetError> {
+        let fail = |span: Range<usize>, field: &str, message: String| {
+            Err(source.error(span, field, message))
+        };
         let names = self.model_names();
         for evaluation in &self.evaluations {
             check_name(source, &evaluation.name, "evaluation.name")?;

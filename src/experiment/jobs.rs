@@ -12,8 +12,9 @@ use super::plan::{
     Donor, EvaluateJob, JobKind, Plan, SelectJob, Subject, TrainJob, scenario_label,
 };
 use crate::agent::run::{self, CONFIG_FILE, CheckpointInfo, EVAL_FILE, RunConfig};
-use crate::agent::{Model, TrainConfig, TrainOptions, Trainer, evaluate_policy};
-use crate::eval::{self, EvalRow};
+use crate::agent::{Model, TrainConfig, TrainOptions, Trainer};
+use crate::eval::{Contender, EvalRow, EvalSpec};
+use crate::progress::Unwatched;
 use crate::scenario::{Scenario, UnitTypes, resolve_scenario};
 
 /// Where a job's work happens and with what.
@@ -190,22 +191,22 @@ impl Plan {
         if let Some(epsilon) = job.epsilon_start {
             config.exploration.epsilon_start = epsilon;
         }
-        Ok(TrainOptions {
-            scenario_names: job.scenarios.clone(),
-            scenarios: self.load_scenarios(
-                &job.scenarios,
-                training.features_from.as_deref(),
-                unit_types,
-            )?,
-            steps: job.steps,
-            seed: job.seed,
-            preset: job.preset.clone(),
-            config,
+        let scenarios = self.load_scenarios(
+            &job.scenarios,
+            training.features_from.as_deref(),
+            unit_types,
+        )?;
+        let run = RunConfig::new(
+            job.scenarios.clone(),
+            scenarios[0].features.clone(),
+            job.steps,
+            job.seed,
+            job.preset.clone(),
             init_from,
-            out: Some(job.dir.clone()),
-            threads,
-            device,
-        })
+            config,
+        );
+        let out = Some(job.dir.clone());
+        Ok(TrainOptions::new(&run, scenarios, out, threads, device))
     }
 
     fn train(&self, job: &TrainJob, context: &JobContext) -> anyhow::Result<()> {
@@ -277,41 +278,24 @@ impl Plan {
                 rows.push(record.row);
                 continue;
             }
-            let mut scenario = resolve_scenario(arg, context.unit_types)?;
-            let (row, model_env_steps) = match (&job.subject, &model) {
+            let scenario = resolve_scenario(arg, context.unit_types)?;
+            let (contender, model_env_steps) = match (&job.subject, &model) {
                 (Subject::Model(model_dir), Some(model)) => {
-                    // A model plays with the feature layers it was trained on.
-                    scenario.features = model.run.features.clone();
-                    let adapted = model.adapt(&scenario)?;
-                    let row = evaluate_policy(
-                        &model.policy(&adapted),
-                        &adapted,
-                        &self.relative(model_dir),
-                        job.episodes,
-                        job.seed,
-                        0.0,
-                        context.threads,
-                    )?;
                     let steps = finished_checkpoint(model_dir)
                         .with_context(|| format!("{}: not a finished run", model_dir.display()))?
                         .env_steps;
-                    (row, Some(steps))
+                    let name = self.relative(model_dir);
+                    (Contender::model(name, model, 0.0), Some(steps))
                 }
-                (Subject::Scripted(player), _) => {
-                    let row = eval::evaluate(
-                        &scenario,
-                        player.name(),
-                        &|seed| player.player(seed),
-                        job.episodes,
-                        job.seed,
-                        context.threads,
-                        &indicatif::ProgressBar::hidden(),
-                        None,
-                    )?;
-                    (row, None)
-                }
+                (Subject::Scripted(player), _) => (Contender::scripted(*player), None),
                 (Subject::Model(_), None) => unreachable!("the model was loaded"),
             };
+            let spec = EvalSpec {
+                episodes: job.episodes,
+                seed: job.seed,
+                threads: context.threads,
+            };
+            let row = contender.play(&scenario, spec, &Unwatched, None)?;
             let record = EvaluationRecord {
                 scenario: arg.clone(),
                 episodes: job.episodes,
@@ -345,7 +329,7 @@ impl Plan {
         let mut ranked: Vec<&(PathBuf, f64)> = candidates.iter().collect();
         ranked.sort_by(|a, b| b.1.total_cmp(&a.1));
         let chosen = match job.rule {
-            super::file::Selection::TopK => ranked
+            super::file::StageSelection::TopK => ranked
                 .iter()
                 .take(job.slots)
                 .map(|(m, _)| m.clone())

@@ -2,8 +2,8 @@
 //! here (each job in a process of its own) or emitted as job lines for a cluster, and
 //! summed up in `report.md` with score matrices and training curves.
 //!
-//! - [`file`]: the experiment file and its checks.
-//! - [`plan`]: the file expanded into jobs with folders and dependencies.
+//! - [`file`](mod@file): the experiment file and its checks.
+//! - [`plan`](mod@plan): the file expanded into jobs with folders and dependencies.
 //! - [`jobs`]: running one job, and whether it has already run (resumability).
 //! - [`runner`]: running a plan locally, or writing it out for SLURM / GNU parallel.
 //! - [`report`] and [`plots`]: the report, its tables and its PNG curves.
@@ -17,7 +17,7 @@ pub mod runner;
 
 use std::path::{Path, PathBuf};
 
-pub use file::{ExperimentFile, Selection};
+pub use file::{ExperimentFile, StageSelection};
 pub use jobs::JobContext;
 pub use plan::{Job, JobKind, Overrides, Plan};
 pub use report::{REPORT_FILE, write_report};

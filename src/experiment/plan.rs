@@ -3,7 +3,9 @@
 
 use std::path::{Path, PathBuf};
 
-use super::file::{CurriculumSpec, ExperimentFile, Selection, Training};
+use super::file::{
+    CurriculumSpec, EvaluationSpec, ExperimentFile, RunSpec, StageSelection, Training,
+};
 use crate::players::Scripted;
 use crate::scenario::expand_all;
 
@@ -75,7 +77,7 @@ pub enum Donor {
 #[derive(Debug, Clone)]
 pub struct SelectJob {
     pub curriculum: String,
-    pub rule: Selection,
+    pub rule: StageSelection,
     pub candidates: Vec<PathBuf>,
     /// The candidates are scored (mean over these) on ...
     pub scenarios: Vec<String>,
@@ -135,102 +137,117 @@ impl Plan {
         };
         let experiment = plan.experiment.clone();
         for run in &experiment.runs {
-            let name = run.name.get_ref();
-            let donor = run.init_from.as_ref().map(|from| {
-                plan.group(from.get_ref())
-                    .expect("checked: declared above")
-                    .clone()
-            });
-            let mut group = Group {
-                name: name.clone(),
-                models: Vec::new(),
-                seeds: Vec::new(),
-            };
-            for r in 0..run.replicates as usize {
-                let seed = experiment.seed + r as u64;
-                let dir = plan.out.join(name).join(format!("seed{seed}"));
-                let (donor, after) = match &donor {
-                    None => (Donor::Fresh, vec![]),
-                    Some(g) => {
-                        let model = g.models[if g.models.len() == 1 { 0 } else { r }].clone();
-                        let after = plan.train_job_of(&model).into_iter().collect();
-                        (Donor::Run(model), after)
-                    }
-                };
-                let job = TrainJob {
-                    dir,
-                    scenarios: run.scenarios.clone(),
-                    steps: plan.scaled(run.steps),
-                    seed,
-                    preset: plan.preset(&run.training()),
-                    training: run.training(),
-                    epsilon_start: run.epsilon_start,
-                    donor,
-                };
-                plan.add_training(&mut group, format!("train/{name}/seed{seed}"), job, after);
-            }
-            plan.groups.push(group);
+            plan.add_run(run);
         }
         for curriculum in &experiment.curricula {
             plan.add_curriculum(curriculum);
         }
         for evaluation in &experiment.evaluations {
-            let name = evaluation.name.get_ref();
-            let scenarios = expand_all(&evaluation.scenarios);
-            let episodes = plan.overrides.episodes.unwrap_or(evaluation.episodes);
-            let models: Vec<String> = if evaluation.models.is_empty() {
-                experiment
-                    .model_names()
-                    .into_iter()
-                    .map(str::to_string)
-                    .collect()
-            } else {
-                evaluation
-                    .models
-                    .iter()
-                    .map(|m| m.get_ref().clone())
-                    .collect()
+            plan.add_evaluation(evaluation);
+        }
+        plan.sort_jobs();
+        plan
+    }
+
+    /// A run's replicates, each a training job.
+    fn add_run(&mut self, run: &RunSpec) {
+        let name = run.name.get_ref();
+        let donor = run.init_from.as_ref().map(|from| {
+            self.group(from.get_ref())
+                .expect("checked: declared above")
+                .clone()
+        });
+        let mut group = Group {
+            name: name.clone(),
+            models: Vec::new(),
+            seeds: Vec::new(),
+        };
+        for r in 0..run.replicates as usize {
+            let seed = self.experiment.seed + r as u64;
+            let dir = self.out.join(name).join(format!("seed{seed}"));
+            let (donor, after) = match &donor {
+                None => (Donor::Fresh, vec![]),
+                Some(g) => {
+                    let model = g.models[if g.models.len() == 1 { 0 } else { r }].clone();
+                    let after = self.train_job_of(&model).into_iter().collect();
+                    (Donor::Run(model), after)
+                }
             };
-            for player in &evaluation.players {
+            let job = TrainJob {
+                dir,
+                scenarios: run.scenarios.clone(),
+                steps: self.scaled(run.steps),
+                seed,
+                preset: self.preset(&run.training()),
+                training: run.training(),
+                epsilon_start: run.epsilon_start,
+                donor,
+            };
+            self.add_training(&mut group, format!("train/{name}/seed{seed}"), job, after);
+        }
+        self.groups.push(group);
+    }
+
+    /// An evaluation's jobs: one per scripted player, one per model.
+    fn add_evaluation(&mut self, evaluation: &EvaluationSpec) {
+        let name = evaluation.name.get_ref();
+        let scenarios = expand_all(&evaluation.scenarios);
+        let episodes = self.overrides.episodes.unwrap_or(evaluation.episodes);
+        let models: Vec<String> = if evaluation.models.is_empty() {
+            self.experiment
+                .model_names()
+                .into_iter()
+                .map(str::to_string)
+                .collect()
+        } else {
+            evaluation
+                .models
+                .iter()
+                .map(|m| m.get_ref().clone())
+                .collect()
+        };
+        for player in &evaluation.players {
+            let job = EvaluateJob {
+                evaluation: name.clone(),
+                subject: Subject::Scripted(*player),
+                scenarios: scenarios.clone(),
+                episodes,
+                seed: evaluation.seed,
+            };
+            self.push(
+                format!("eval/{name}/scripted/{}", player.name()),
+                vec![],
+                JobKind::Evaluate(job),
+            );
+        }
+        for model_name in models {
+            let group = self.group(&model_name).expect("checked").clone();
+            for (dir, seed) in group.models.iter().zip(&group.seeds) {
                 let job = EvaluateJob {
                     evaluation: name.clone(),
-                    subject: Subject::Scripted(*player),
+                    subject: Subject::Model(dir.clone()),
                     scenarios: scenarios.clone(),
                     episodes,
                     seed: evaluation.seed,
                 };
-                plan.push(
-                    format!("eval/{name}/scripted/{}", player.name()),
-                    vec![],
+                let after = self.train_job_of(dir).into_iter().collect();
+                self.push(
+                    format!("eval/{name}/{model_name}/seed{seed}"),
+                    after,
                     JobKind::Evaluate(job),
                 );
             }
-            for model_name in models {
-                let group = plan.group(&model_name).expect("checked").clone();
-                for (dir, seed) in group.models.iter().zip(&group.seeds) {
-                    let job = EvaluateJob {
-                        evaluation: name.clone(),
-                        subject: Subject::Model(dir.clone()),
-                        scenarios: scenarios.clone(),
-                        episodes,
-                        seed: evaluation.seed,
-                    };
-                    let after = plan.train_job_of(dir).into_iter().collect();
-                    plan.push(
-                        format!("eval/{name}/{model_name}/seed{seed}"),
-                        after,
-                        JobKind::Evaluate(job),
-                    );
-                }
-            }
         }
+    }
+
+    fn sort_jobs(&mut self) {
         // Stable sort: waves in order; within a wave the trainings by seed, so that the
         // runs' replicates interleave and an experiment cut short has every run's first
         // seeds; then the other jobs in declaration order.
         let order: Vec<usize> = {
-            let mut order: Vec<usize> = (0..plan.jobs.len()).collect();
+            let mut order: Vec<usize> = (0..self.jobs.len()).collect();
             order.sort_by_key(|&i| {
-                let job = &plan.jobs[i];
+                let job = &self.jobs[i];
                 let seed = match &job.kind {
                     JobKind::Train(train) => train.seed,
                     _ => u64::MAX,
@@ -246,12 +263,11 @@ impl Plan {
             }
             position
         };
-        let mut jobs: Vec<Job> = order.iter().map(|&i| plan.jobs[i].clone()).collect();
+        let mut jobs: Vec<Job> = order.iter().map(|&i| self.jobs[i].clone()).collect();
         for job in &mut jobs {
             job.after = job.after.iter().map(|&a| position[a]).collect();
         }
-        plan.jobs = jobs;
-        plan
+        self.jobs = jobs;
     }
 
     /// The models a run name or curriculum name stands for (a curriculum: its last stage).
@@ -336,7 +352,7 @@ impl Plan {
             let stage_dir = self.out.join(&name).join(format!("stage{number}-{label}"));
             let slots = match (&previous, curriculum.select) {
                 (None, _) => curriculum.replicates as usize,
-                (Some((models, _)), Selection::All) => models.len(),
+                (Some((models, _)), StageSelection::All) => models.len(),
                 (Some(_), _) => copies,
             };
             let mut group = Group {
@@ -381,9 +397,9 @@ impl Plan {
                 self.add_training(&mut group, id, job, after);
             }
             let select = match stages.get(j + 1) {
-                Some(next) if curriculum.select != Selection::All => {
+                Some(next) if curriculum.select != StageSelection::All => {
                     let scenarios = match curriculum.select {
-                        Selection::BestOnNext => next.scenarios.clone(),
+                        StageSelection::BestOnNext => next.scenarios.clone(),
                         _ => stage.scenarios.clone(),
                     };
                     let after = group

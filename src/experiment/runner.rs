@@ -2,13 +2,14 @@
 //! writing it out as job lines for a cluster scheduler.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
-use std::sync::mpsc;
+use std::time::Duration;
 
 use anyhow::Context;
 
 use super::plan::Plan;
 use crate::agent::DeviceChoice;
+use crate::process::{LogFile, Supervisor};
+use crate::progress::Progress;
 use crate::scenario::UnitTypes;
 
 /// What every job's command line repeats, so that a job runs the same wherever it runs.
@@ -93,103 +94,94 @@ pub fn log_file(plan: &Plan, id: &str) -> PathBuf {
 /// `parallel` at once, in dependency order. A failed job stops only what waits for it.
 /// Of the jobs ready to start, those of later waves go first (a finished model's
 /// evaluation before the next training), so that an experiment cut short holds whole
-/// results for the models it has.
+/// results for the models it has. The jobs die with this process.
 pub fn run_plan(
     plan: &Plan,
     command: &JobCommand,
     program: &Path,
     parallel: usize,
     unit_types: &UnitTypes,
-    progress: &indicatif::ProgressBar,
+    progress: &dyn Progress,
 ) -> anyhow::Result<RunSummary> {
-    #[derive(Clone, Copy, PartialEq)]
-    enum State {
-        Waiting,
-        Running,
-        Done,
-        Failed,
-    }
     let n = plan.jobs.len();
-    let mut state = vec![State::Waiting; n];
+    let mut state = vec![JobState::Waiting; n];
     let mut summary = RunSummary::default();
     for (i, s) in state.iter_mut().enumerate() {
         // Jobs whose inputs are still to come are judged when they could start.
         let inputs_ready = plan.jobs[i].after.is_empty();
         if inputs_ready && plan.is_done(i, unit_types)? {
-            *s = State::Done;
+            *s = JobState::Done;
             summary.skipped += 1;
             progress.inc(1);
         }
     }
     std::fs::create_dir_all(plan.out.join(LOGS_DIR))?;
-    let (sender, receiver) = mpsc::channel::<(usize, std::io::Result<bool>)>();
-    let mut running = 0;
+    let mut jobs = Supervisor::new(program.to_path_buf(), JOB_POLL);
     let order = start_order(plan);
     loop {
         let mut started = false;
         for &i in &order {
-            if running >= parallel.max(1) {
+            if jobs.running() >= parallel.max(1) {
                 break;
             }
-            if state[i] != State::Waiting {
+            if state[i] != JobState::Waiting {
                 continue;
             }
             let after = &plan.jobs[i].after;
-            if after.iter().any(|&a| state[a] == State::Failed) {
-                state[i] = State::Failed;
+            if after.iter().any(|&a| state[a] == JobState::Failed) {
+                state[i] = JobState::Failed;
                 summary.blocked += 1;
                 progress.inc(1);
                 started = true;
                 continue;
             }
-            if !after.iter().all(|&a| state[a] == State::Done) {
+            if !after.iter().all(|&a| state[a] == JobState::Done) {
                 continue;
             }
             started = true;
             if plan.is_done(i, unit_types)? {
-                state[i] = State::Done;
+                state[i] = JobState::Done;
                 summary.skipped += 1;
                 progress.inc(1);
                 continue;
             }
             let id = &plan.jobs[i].id;
-            let log = std::fs::File::create(log_file(plan, id))
-                .with_context(|| format!("cannot write the log of {id}"))?;
-            let mut child = Command::new(program)
-                .args(command.args(plan, Some(id)))
-                .stdin(Stdio::null())
-                .stdout(log.try_clone()?)
-                .stderr(log)
-                .spawn()
-                .with_context(|| format!("cannot start {}", program.display()))?;
+            let args = command.args(plan, Some(id));
+            jobs.spawn(i, args, &log_file(plan, id), LogFile::Replace)
+                .with_context(|| format!("cannot start job {id}"))?;
             progress.set_message(id.clone());
-            let sender = sender.clone();
-            std::thread::spawn(move || {
-                let status = child.wait().map(|s| s.success());
-                let _ = sender.send((i, status));
-            });
-            state[i] = State::Running;
-            running += 1;
+            state[i] = JobState::Running;
         }
-        if running == 0 {
+        if jobs.running() == 0 {
             if started {
                 continue;
             }
             break;
         }
-        let (i, status) = receiver.recv().expect("a job thread reports");
-        running -= 1;
+        let ended = jobs.next_ended(|| {}).expect("a job runs");
         progress.inc(1);
-        if matches!(status, Ok(true)) {
-            state[i] = State::Done;
+        let i = ended.key;
+        if ended.succeeded() {
+            state[i] = JobState::Done;
             summary.ran += 1;
         } else {
-            state[i] = State::Failed;
+            state[i] = JobState::Failed;
             let id = plan.jobs[i].id.clone();
             summary.failed.push((id.clone(), log_file(plan, &id)));
         }
     }
     Ok(summary)
+}
+
+/// How often a running plan looks at its jobs.
+const JOB_POLL: Duration = Duration::from_millis(100);
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum JobState {
+    Waiting,
+    Running,
+    Done,
+    Failed,
 }
 
 /// The order in which ready jobs are considered: later waves first, plan order within a

@@ -24,7 +24,7 @@ impl Scenario {
     pub fn parse(file: &str, text: &str, unit_types: &UnitTypes) -> Result<Self, AssetError> {
         let source = Source::new(file, text);
         let raw: ScenarioFile = source.parse()?;
-        raw.validate(&source, unit_types)
+        raw.check(&source, unit_types)
     }
 }
 
@@ -218,7 +218,7 @@ impl ScenarioFile {
         }
     }
 
-    fn validate(&self, source: &Source, unit_types: &UnitTypes) -> Result<Scenario, AssetError> {
+    fn check(&self, source: &Source, unit_types: &UnitTypes) -> Result<Scenario, AssetError> {
         let check = Check {
             source,
             prefix: String::new(),
@@ -226,135 +226,9 @@ impl ScenarioFile {
         let map_width = check.positive(&self.map.width, "map.width")?;
         let map_height = check.positive(&self.map.height, "map.height")?;
         let map = Vec2::new(map_width, map_height);
-        let on_map = |p: [f32; 2]| {
-            let p = Vec2::from(p);
-            p.is_finite() && p.cmpge(Vec2::ZERO).all() && p.cmple(map).all()
-        };
-        let boxes = match &self.spawn.boxes {
-            None => None,
-            Some(list) => {
-                let bad = |message: String| source.error(list.span(), "spawn.boxes", message);
-                let [a, b] = list.get_ref().as_slice() else {
-                    return Err(bad(format!(
-                        "{} boxes given: need exactly two (the armies' spawn regions)",
-                        list.get_ref().len()
-                    )));
-                };
-                let mut boxes = [a, b].map(|b| SpawnBox {
-                    min: b.min,
-                    max: b.max,
-                });
-                for (i, spawn_box) in boxes.iter_mut().enumerate() {
-                    let SpawnBox { min, max } = *spawn_box;
-                    if !(on_map(min) && on_map(max) && min[0] < max[0] && min[1] < max[1]) {
-                        return Err(bad(format!(
-                            "box {} ({min:?} to {max:?}) is not allowed: min must be below max \
-                             on both axes, and both corners on the {map_width} x {map_height} map",
-                            i + 1
-                        )));
-                    }
-                }
-                Some(boxes)
-            }
-        };
-        let spawn = SpawnConfig {
-            boxes,
-            edge_margin: self
-                .spawn
-                .edge_margin
-                .as_ref()
-                .map_or(Ok(SpawnConfig::CLUSTER.edge_margin), |v| {
-                    check.non_negative(v, "spawn.edge_margin")
-                })?,
-            separation: self
-                .spawn
-                .separation
-                .as_ref()
-                .map_or(Ok(SpawnConfig::CLUSTER.separation), |v| {
-                    check.non_negative(v, "spawn.separation")
-                })?,
-            gap: self
-                .spawn
-                .gap
-                .as_ref()
-                .map_or(Ok(SpawnConfig::CLUSTER.gap), |v| {
-                    check.non_negative(v, "spawn.gap")
-                })?,
-        };
-        let mut armies = Vec::with_capacity(2);
-        for (side, army) in [("player", &self.player), ("enemy", &self.enemy)] {
-            let unit = unit_types.get(army.unit.get_ref()).ok_or_else(|| {
-                source.error(
-                    army.unit.span(),
-                    &format!("{side}.unit"),
-                    format!(
-                        "unknown unit type `{}` (known: {})",
-                        army.unit.get_ref(),
-                        unit_types.names().join(", ")
-                    ),
-                )
-            })?;
-            let count_field = format!("{side}.count");
-            let bad_count =
-                |message: String| source.error(army.count.span(), &count_field, message);
-            let count = match *army.count.get_ref() {
-                CountFile::Fixed(n) if n >= 1 => Count::Fixed(n as u32),
-                CountFile::Range { min, max } if min >= 1 && min <= max => Count::Range {
-                    min: min as u32,
-                    max: max as u32,
-                },
-                CountFile::Fixed(n) => {
-                    return Err(bad_count(format!("{n} is not allowed: must be at least 1")));
-                }
-                CountFile::Range { min, max } => {
-                    return Err(bad_count(format!(
-                        "{{ min = {min}, max = {max} }} is not allowed: need 1 <= min <= max"
-                    )));
-                }
-            };
-            if spawn.boxes.is_some() && self.mechanics.spawn_boxes {
-                // Placement moves units apart wherever there is room on the map; a square
-                // lattice of the unit's diameter is room enough for sure.
-                let pitch = 2.0 * unit.radius;
-                let lattice = (map_width / pitch).floor() * (map_height / pitch).floor();
-                if count.max() as f32 > lattice / 2.0 {
-                    return Err(bad_count(format!(
-                        "{} {}s cannot fit: a {map_width} x {map_height} map has room for {} \
-                         units of radius {} per side",
-                        count.max(),
-                        unit.name,
-                        (lattice / 2.0) as u32,
-                        unit.radius
-                    )));
-                }
-            } else {
-                // Each army must fit in its half of the map, clear of the edges and of the
-                // other army, in the densest arrangement at least (the spawner falls back to it).
-                let dense = spawn::densest_cluster(count.max(), unit.radius, spawn.gap);
-                let need = 2.0 * spawn::shape_extent(&dense, unit.radius);
-                let room = 2.0 * spawn::half_room_of(map_width, map_height, &spawn);
-                if need.x > room.x || need.y > room.y {
-                    return Err(bad_count(format!(
-                        "{} {}s cannot fit: the densest cluster needs {:.1} x {:.1} world units but each side has \
-                         {:.1} x {:.1} (map {map_width} x {map_height}, separation {}, edge margin {})",
-                        count.max(),
-                        unit.name,
-                        need.x,
-                        need.y,
-                        room.x,
-                        room.y,
-                        spawn.separation,
-                        spawn.edge_margin
-                    )));
-                }
-            }
-            armies.push(Army {
-                unit: unit.clone(),
-                count,
-            });
-        }
-        let enemy = armies.pop().expect("two armies");
-        let player = armies.pop().expect("two armies");
+        let spawn = self.spawn_config(&check, map)?;
+        let player = self.army("player", &self.player, unit_types, &spawn, source, map)?;
+        let enemy = self.army("enemy", &self.enemy, unit_types, &spawn, source, map)?;
         if let (Some([a, b]), Some(list)) = (spawn.boxes, &self.spawn.boxes)
             && player.mirrors(&enemy)
             && (a.half_size() - b.half_size()).abs().max_element() > 1e-4
@@ -367,34 +241,7 @@ impl ScenarioFile {
             ));
         }
         let time_limit = self.time_limit(source, &check)?;
-        let opening = Opening {
-            attack_move_to: match &self.opening.attack_move_to {
-                None => OpeningTarget::PlayerSpawnCentre,
-                Some(target) => match target.get_ref() {
-                    TargetFile::Named(name) if name == "player_spawn_centre" => {
-                        OpeningTarget::PlayerSpawnCentre
-                    }
-                    TargetFile::Point(p) if on_map(*p) => OpeningTarget::Point(*p),
-                    TargetFile::Named(name) => {
-                        return Err(source.error(
-                            target.span(),
-                            "opening.attack_move_to",
-                            format!(
-                                "`{name}` is not allowed: \"player_spawn_centre\" or a point [x, y]"
-                            ),
-                        ));
-                    }
-                    TargetFile::Point(p) => {
-                        return Err(source.error(
-                            target.span(),
-                            "opening.attack_move_to",
-                            format!("{p:?} is not on the {map_width} x {map_height} map"),
-                        ));
-                    }
-                },
-            },
-            preselect: self.opening.preselect,
-        };
+        let opening = self.opening(source, map)?;
         let camera_offset = match &self.camera_offset {
             None => [0.0, 0.0],
             Some(v) if v.get_ref().iter().all(|x| x.is_finite()) => *v.get_ref(),
@@ -451,4 +298,177 @@ impl ScenarioFile {
             mechanics: self.mechanics,
         })
     }
+
+    /// The `[spawn]` table on a map of size `map`.
+    fn spawn_config(&self, check: &Check, map: Vec2) -> Result<SpawnConfig, AssetError> {
+        let boxes = match &self.spawn.boxes {
+            None => None,
+            Some(list) => {
+                let bad = |message: String| check.source.error(list.span(), "spawn.boxes", message);
+                let [a, b] = list.get_ref().as_slice() else {
+                    return Err(bad(format!(
+                        "{} boxes given: need exactly two (the armies' spawn regions)",
+                        list.get_ref().len()
+                    )));
+                };
+                let boxes = [a, b].map(|b| SpawnBox {
+                    min: b.min,
+                    max: b.max,
+                });
+                for (i, &SpawnBox { min, max }) in boxes.iter().enumerate() {
+                    if !(on_map(map, min) && on_map(map, max) && min[0] < max[0] && min[1] < max[1])
+                    {
+                        return Err(bad(format!(
+                            "box {} ({min:?} to {max:?}) is not allowed: min must be below max \
+                             on both axes, and both corners on the {} x {} map",
+                            i + 1,
+                            map.x,
+                            map.y
+                        )));
+                    }
+                }
+                Some(boxes)
+            }
+        };
+        let length = |value: &Option<Spanned<f32>>, field: &str, default: f32| {
+            value
+                .as_ref()
+                .map_or(Ok(default), |v| check.non_negative(v, field))
+        };
+        let cluster = SpawnConfig::CLUSTER;
+        Ok(SpawnConfig {
+            boxes,
+            edge_margin: length(
+                &self.spawn.edge_margin,
+                "spawn.edge_margin",
+                cluster.edge_margin,
+            )?,
+            separation: length(
+                &self.spawn.separation,
+                "spawn.separation",
+                cluster.separation,
+            )?,
+            gap: length(&self.spawn.gap, "spawn.gap", cluster.gap)?,
+        })
+    }
+
+    /// One side's army (`side`: "player" or "enemy"), checked to fit the map.
+    fn army(
+        &self,
+        side: &str,
+        army: &ArmyFile,
+        unit_types: &UnitTypes,
+        spawn: &SpawnConfig,
+        source: &Source,
+        map: Vec2,
+    ) -> Result<Army, AssetError> {
+        let unit = unit_types.get(army.unit.get_ref()).ok_or_else(|| {
+            source.error(
+                army.unit.span(),
+                &format!("{side}.unit"),
+                format!(
+                    "unknown unit type `{}` (known: {})",
+                    army.unit.get_ref(),
+                    unit_types.names().join(", ")
+                ),
+            )
+        })?;
+        let count_field = format!("{side}.count");
+        let bad_count = |message: String| source.error(army.count.span(), &count_field, message);
+        let count = match *army.count.get_ref() {
+            CountFile::Fixed(n) if n >= 1 => Count::Fixed(n as u32),
+            CountFile::Range { min, max } if min >= 1 && min <= max => Count::Range {
+                min: min as u32,
+                max: max as u32,
+            },
+            CountFile::Fixed(n) => {
+                return Err(bad_count(format!("{n} is not allowed: must be at least 1")));
+            }
+            CountFile::Range { min, max } => {
+                return Err(bad_count(format!(
+                    "{{ min = {min}, max = {max} }} is not allowed: need 1 <= min <= max"
+                )));
+            }
+        };
+        let (map_width, map_height) = (map.x, map.y);
+        if spawn.boxes.is_some() && self.mechanics.spawn_boxes {
+            // Placement moves units apart wherever there is room on the map; a square
+            // lattice of the unit's diameter is room enough for sure.
+            let pitch = 2.0 * unit.radius;
+            let lattice = (map_width / pitch).floor() * (map_height / pitch).floor();
+            if count.max() as f32 > lattice / 2.0 {
+                return Err(bad_count(format!(
+                    "{} {}s cannot fit: a {map_width} x {map_height} map has room for {} \
+                     units of radius {} per side",
+                    count.max(),
+                    unit.name,
+                    (lattice / 2.0) as u32,
+                    unit.radius
+                )));
+            }
+        } else {
+            // Each army must fit in its half of the map, clear of the edges and of the
+            // other army, in the densest arrangement at least (the spawner falls back to it).
+            let dense = spawn::densest_cluster(count.max(), unit.radius, spawn.gap);
+            let need = 2.0 * spawn::shape_extent(&dense, unit.radius);
+            let room = 2.0 * spawn::half_room_of(map_width, map_height, spawn);
+            if need.x > room.x || need.y > room.y {
+                return Err(bad_count(format!(
+                    "{} {}s cannot fit: the densest cluster needs {:.1} x {:.1} world units but each side has \
+                     {:.1} x {:.1} (map {map_width} x {map_height}, separation {}, edge margin {})",
+                    count.max(),
+                    unit.name,
+                    need.x,
+                    need.y,
+                    room.x,
+                    room.y,
+                    spawn.separation,
+                    spawn.edge_margin
+                )));
+            }
+        }
+        Ok(Army {
+            unit: unit.clone(),
+            count,
+        })
+    }
+
+    /// The `[opening]` table: where the enemy attack-moves at spawn.
+    fn opening(&self, source: &Source, map: Vec2) -> Result<Opening, AssetError> {
+        let attack_move_to = match &self.opening.attack_move_to {
+            None => OpeningTarget::PlayerSpawnCentre,
+            Some(target) => match target.get_ref() {
+                TargetFile::Named(name) if name == "player_spawn_centre" => {
+                    OpeningTarget::PlayerSpawnCentre
+                }
+                TargetFile::Point(p) if on_map(map, *p) => OpeningTarget::Point(*p),
+                TargetFile::Named(name) => {
+                    return Err(source.error(
+                        target.span(),
+                        "opening.attack_move_to",
+                        format!(
+                            "`{name}` is not allowed: \"player_spawn_centre\" or a point [x, y]"
+                        ),
+                    ));
+                }
+                TargetFile::Point(p) => {
+                    return Err(source.error(
+                        target.span(),
+                        "opening.attack_move_to",
+                        format!("{p:?} is not on the {} x {} map", map.x, map.y),
+                    ));
+                }
+            },
+        };
+        Ok(Opening {
+            attack_move_to,
+            preselect: self.opening.preselect,
+        })
+    }
+}
+
+/// Whether `p` is a finite point on a map of size `map`.
+fn on_map(map: Vec2, p: [f32; 2]) -> bool {
+    let p = Vec2::from(p);
+    p.is_finite() && p.cmpge(Vec2::ZERO).all() && p.cmple(map).all()
 }

@@ -109,7 +109,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn locates_lines_and_keys() {
+    fn a_source_locates_lines_and_keys() {
         let source = Source::new("f.toml", "a = 1\nbee = 2\n[table]\n");
         let e = source.error(8..9, "bee", "bad");
         assert_eq!((e.line, e.column), (2, 3));

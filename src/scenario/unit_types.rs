@@ -142,7 +142,7 @@ impl UnitTypes {
         let raw: UnitTypesFile = source.parse()?;
         let mut types: Vec<UnitType> = Vec::with_capacity(raw.unit.len());
         for entry in raw.unit {
-            let unit = entry.validate(&source)?;
+            let unit = entry.check(&source)?;
             if types
                 .iter()
                 .any(|t| t.name.eq_ignore_ascii_case(&unit.name))
@@ -279,7 +279,7 @@ impl Check<'_, '_> {
 }
 
 impl UnitEntry {
-    fn validate(&self, source: &Source) -> Result<UnitType, AssetError> {
+    fn check(&self, source: &Source) -> Result<UnitType, AssetError> {
         let name = self.name.get_ref().trim().to_string();
         if name.is_empty() {
             return Err(source.error(self.name.span(), "name", "unit type name is empty"));

@@ -26,12 +26,12 @@
 use bevy::ecs::query::QueryData;
 use bevy::prelude::*;
 
-use super::combat::HitLog;
+use super::combat::{Hit, HitLog};
 use super::components::*;
 use super::episode::{ActiveScenario, EpisodeState};
 use super::physics::edge_distance;
 use super::{GameLoop, GameLoopSet};
-use crate::scenario::Scenario;
+use crate::scenario::{Mechanics, Scenario};
 
 pub struct OrdersPlugin;
 
@@ -132,6 +132,189 @@ struct OrdersUnit {
     help_calls: &'static mut HelpCalls,
 }
 
+/// The units as they stood at the loop's start, with this loop's hits and help calls:
+/// what every unit's order rules look at.
+struct Surroundings<'a> {
+    seen: &'a [Seen],
+    entities: &'a EntityIndex,
+    hits: &'a [Hit],
+    calls: &'a [HelpCall],
+}
+
+impl Surroundings<'_> {
+    fn find(&self, e: Entity) -> Option<Seen> {
+        self.entities.get(e).map(|i| self.seen[i])
+    }
+
+    fn enemy_of(&self, side: Side, e: Entity) -> Option<Seen> {
+        self.find(e).filter(|a| a.side != side)
+    }
+}
+
+/// One unit looking around for what to do.
+struct Looker<'a> {
+    around: &'a Surroundings<'a>,
+    me: Seen,
+    awareness: &'a Awareness,
+    weapon_range: f32,
+    scan_range: f32,
+    /// Whether this loop is its scan slot.
+    scanning: bool,
+}
+
+impl Looker<'_> {
+    fn distance_to(&self, s: &Seen) -> f32 {
+        edge_distance(self.me.position, self.me.radius, s.position, s.radius)
+    }
+
+    /// Best enemy within scan range: those that can fight back first, then the nearest
+    /// (ties: spawn order); only on the unit's scan slot.
+    fn scan(&self) -> Option<Entity> {
+        if !self.scanning {
+            return None;
+        }
+        (self.around.seen.iter())
+            .filter(|s| s.side != self.me.side)
+            .map(|s| (s, self.distance_to(s)))
+            .filter(|(_, d)| *d <= self.scan_range)
+            .min_by(|(a, da), (b, db)| b.armed.cmp(&a.armed).then(da.total_cmp(db)))
+            .map(|(s, _)| s.entity)
+    }
+
+    /// The enemy that hit it this loop (the first hit's).
+    fn attacked_by(&self) -> Option<Entity> {
+        (self.around.hits.iter())
+            .filter(|hit| hit.victim == self.me.entity)
+            .find_map(|hit| self.around.enemy_of(self.me.side, hit.attacker))
+            .map(|a| a.entity)
+    }
+
+    /// The nearest attacker among the calls of allies within the help radius.
+    fn called_by(&self) -> Option<Entity> {
+        let me = self.me;
+        (self.around.calls.iter())
+            .filter(|c| c.side == me.side && c.victim != me.entity)
+            .filter(|c| {
+                edge_distance(me.position, me.radius, c.position, c.radius)
+                    <= self.awareness.help_radius
+            })
+            .filter_map(|c| self.around.enemy_of(me.side, c.attacker))
+            .min_by(|a, b| self.distance_to(a).total_cmp(&self.distance_to(b)))
+            .map(|a| a.entity)
+    }
+
+    /// A unit sent to `goal` is there, or touches a unit that already stopped at it.
+    fn reached(&self, goal: Vec2) -> bool {
+        let me = self.me;
+        arrived(me.position, me.radius, goal)
+            || self.around.seen.iter().any(|s| {
+                s.side == me.side
+                    && s.entity != me.entity
+                    && s.settled == Some(goal)
+                    && self.distance_to(s) <= ARRIVAL_SLACK
+            })
+    }
+
+    /// The order and target it goes on with, and where it comes to rest (`Some(None)`: at
+    /// rest with no shared point; `None`: not at rest), from its current order, its
+    /// current target (an enemy still there) and whether it is still in its backswing.
+    fn next_order(
+        &self,
+        order: Order,
+        current: Option<Seen>,
+        recovering: bool,
+        home: Vec2,
+        mechanics: Mechanics,
+    ) -> (Order, Option<Entity>, Option<Option<Vec2>>) {
+        let in_weapon_range = |t: &Seen| self.distance_to(t) <= self.weapon_range;
+        // What it chases: its target, unless a scan finds it beyond the drop distance.
+        let pursued = current
+            .filter(|t| !(self.scanning && t.position.distance(self.me.position) > CHASE_DROP));
+
+        match order {
+            Order::Idle | Order::AttackMove(_) if recovering => {
+                (order, current.map(|t| t.entity), None)
+            }
+            Order::AttackUnit(t) => match self.around.find(t) {
+                Some(_) if t != self.me.entity => (Order::AttackUnit(t), Some(t), None),
+                _ => (Order::Idle, None, Some(None)),
+            },
+            Order::Move(goal) => {
+                if self.reached(goal) {
+                    (Order::Idle, None, Some(Some(goal)))
+                } else {
+                    (Order::Move(goal), None, None)
+                }
+            }
+            Order::AttackMove(goal) => {
+                let chosen = pursued
+                    .filter(in_weapon_range)
+                    .map(|t| t.entity)
+                    .or_else(|| self.scan())
+                    .or_else(|| self.attacked_by())
+                    .or_else(|| pursued.map(|t| t.entity))
+                    // With nothing else to do, it answers a call for help.
+                    .or_else(|| self.called_by());
+                if chosen.is_none() && self.reached(goal) {
+                    (Order::Idle, None, Some(Some(goal)))
+                } else {
+                    (Order::AttackMove(goal), chosen, None)
+                }
+            }
+            Order::Idle => match current {
+                Some(_)
+                    if mechanics.leash
+                        && self.me.position.distance(home)
+                            > self.awareness.leash + 2.0 * self.me.radius =>
+                {
+                    // Chased too far: give up and walk back, ignoring enemies, as SC2 units leash.
+                    (Order::Move(home), None, None)
+                }
+                _ => {
+                    let chosen = pursued
+                        .filter(|t| t.armed && in_weapon_range(t))
+                        .map(|t| t.entity)
+                        .or_else(|| self.scan())
+                        .or_else(|| self.attacked_by())
+                        .or_else(|| self.called_by())
+                        .or_else(|| pursued.map(|t| t.entity));
+                    (Order::Idle, chosen, None)
+                }
+            },
+        }
+    }
+}
+
+/// Each victim of an enemy's hit calls for help against that attacker, at most once per
+/// its interval (a victim that died of the hit still calls).
+fn help_calls(
+    units: &Query<OrdersUnit>,
+    around: &Surroundings,
+    now: u32,
+    calls: &mut Vec<HelpCall>,
+) {
+    for hit in around.hits {
+        let ready = units.get(hit.victim).is_ok_and(|v| {
+            !v.help_calls.0.iter().any(|(attacker, at)| {
+                *attacker == hit.attacker
+                    && now.saturating_sub(*at) < v.awareness.help_interval_loops
+            })
+        }) || around.find(hit.victim).is_none();
+        let fresh = calls
+            .iter()
+            .all(|c| (c.victim, c.attacker) != (hit.victim, hit.attacker));
+        if ready && fresh && around.enemy_of(hit.victim_side, hit.attacker).is_some() {
+            calls.push(HelpCall {
+                victim: hit.victim,
+                side: hit.victim_side,
+                position: hit.victim_position,
+                radius: hit.victim_radius,
+                attacker: hit.attacker,
+            });
+        }
+    }
+}
+
 fn resolve_orders(
     mut units: Query<OrdersUnit>,
     mut hits: ResMut<HitLog>,
@@ -158,40 +341,27 @@ fn resolve_orders(
         }
     }));
     entities.rebuild(seen.iter().map(|s| s.entity));
-    let find = |e: Entity| entities.get(e).map(|i| seen[i]);
-    let enemy_of = |side: Side, e: Entity| find(e).filter(|a| a.side != side);
-
-    // Each victim of an enemy's hit calls for help against that attacker, at most once per
-    // its interval (a victim that died of the hit still calls).
     calls.clear();
     if mechanics.call_for_help {
-        for hit in &hits.0 {
-            let ready = units.get(hit.victim).is_ok_and(|v| {
-                !v.help_calls.0.iter().any(|(attacker, at)| {
-                    *attacker == hit.attacker
-                        && now.saturating_sub(*at) < v.awareness.help_interval_loops
-                })
-            }) || find(hit.victim).is_none();
-            let fresh = calls
-                .iter()
-                .all(|c| (c.victim, c.attacker) != (hit.victim, hit.attacker));
-            if ready && fresh && enemy_of(hit.victim_side, hit.attacker).is_some() {
-                calls.push(HelpCall {
-                    victim: hit.victim,
-                    side: hit.victim_side,
-                    position: hit.victim_position,
-                    radius: hit.victim_radius,
-                    attacker: hit.attacker,
-                });
-            }
-        }
+        let around = Surroundings {
+            seen: &seen,
+            entities: &entities,
+            hits: &hits.0,
+            calls: &[],
+        };
+        help_calls(&units, &around, now, &mut calls);
     }
+    let around = Surroundings {
+        seen: &seen,
+        entities: &entities,
+        hits: &hits.0,
+        calls: &calls,
+    };
 
     for OrdersUnitItem {
         entity,
         side,
         transform,
-        radius,
         weapon,
         awareness,
         scan_phase,
@@ -201,18 +371,12 @@ fn resolve_orders(
         mut home,
         mut settled,
         mut help_calls,
+        ..
     } in &mut units
     {
-        let me = find(entity).expect("every unit was seen");
+        let me = around.find(entity).expect("every unit was seen");
         let position = transform.translation.truncate();
-        let current = target.0.and_then(|t| enemy_of(*side, t));
-        let in_weapon_range =
-            |t: &Seen| edge_distance(position, radius.0, t.position, t.radius) <= weapon.range;
-        let scan_range = if mechanics.scan_range {
-            awareness.scan_range
-        } else {
-            weapon.range
-        };
+        let current = target.0.and_then(|t| around.enemy_of(*side, t));
         // Still in its last attack: nothing changes of its own accord (a new order given
         // through the simulation ends the backswing); once out of it, it searches at once.
         let recovering = backswing.0.is_some_and(|end| now < end);
@@ -220,105 +384,21 @@ fn resolve_orders(
         if recovered {
             backswing.0 = None;
         }
-        let scanning =
-            !mechanics.scan_slots || (now + scan_phase.0).is_multiple_of(SCAN_PERIOD) || recovered;
-        // What it chases: its target, unless a scan finds it beyond the drop distance.
-        let pursued = current.filter(|t| !(scanning && t.position.distance(position) > CHASE_DROP));
-        // Best enemy within scan range: those that can fight back first, then the nearest
-        // (ties: spawn order); only on the unit's scan slot.
-        let scan = || {
-            if !scanning {
-                return None;
-            }
-            seen.iter()
-                .filter(|s| s.side != me.side)
-                .map(|s| (s, edge_distance(position, radius.0, s.position, s.radius)))
-                .filter(|(_, d)| *d <= scan_range)
-                .min_by(|(a, da), (b, db)| b.armed.cmp(&a.armed).then(da.total_cmp(db)))
-                .map(|(s, _)| s.entity)
-        };
-        let attacked_by = || {
-            hits.0
-                .iter()
-                .filter(|hit| hit.victim == entity)
-                .find_map(|hit| enemy_of(*side, hit.attacker).map(|a| a.entity))
-        };
-        // The nearest attacker among the calls of allies within the help radius.
-        let called_by = || {
-            calls
-                .iter()
-                .filter(|c| c.side == me.side && c.victim != entity)
-                .filter(|c| {
-                    edge_distance(position, radius.0, c.position, c.radius) <= awareness.help_radius
-                })
-                .filter_map(|c| enemy_of(*side, c.attacker))
-                .min_by(|a, b| {
-                    let d = |s: &Seen| edge_distance(position, radius.0, s.position, s.radius);
-                    d(a).total_cmp(&d(b))
-                })
-                .map(|a| a.entity)
-        };
-        // A unit sent to `goal` is there, or touches a unit that already stopped at it.
-        let reached = |goal: Vec2| {
-            arrived(position, radius.0, goal)
-                || seen.iter().any(|s| {
-                    s.side == me.side
-                        && s.entity != entity
-                        && s.settled == Some(goal)
-                        && edge_distance(position, radius.0, s.position, s.radius) <= ARRIVAL_SLACK
-                })
-        };
-
-        let (next_order, next_target, rest_at) = match *order {
-            Order::Idle | Order::AttackMove(_) if recovering => {
-                (*order, current.map(|t| t.entity), None)
-            }
-            Order::AttackUnit(t) => match find(t) {
-                Some(_) if t != entity => (Order::AttackUnit(t), Some(t), None),
-                _ => (Order::Idle, None, Some(None)),
+        let looker = Looker {
+            around: &around,
+            me,
+            awareness,
+            weapon_range: weapon.range,
+            scan_range: match mechanics.scan_range {
+                true => awareness.scan_range,
+                false => weapon.range,
             },
-            Order::Move(goal) => {
-                if reached(goal) {
-                    (Order::Idle, None, Some(Some(goal)))
-                } else {
-                    (Order::Move(goal), None, None)
-                }
-            }
-            Order::AttackMove(goal) => {
-                let chosen = pursued
-                    .filter(in_weapon_range)
-                    .map(|t| t.entity)
-                    .or_else(scan)
-                    .or_else(attacked_by)
-                    .or_else(|| pursued.map(|t| t.entity))
-                    // With nothing else to do, it answers a call for help.
-                    .or_else(called_by);
-                if chosen.is_none() && reached(goal) {
-                    (Order::Idle, None, Some(Some(goal)))
-                } else {
-                    (Order::AttackMove(goal), chosen, None)
-                }
-            }
-            Order::Idle => match current {
-                Some(_)
-                    if mechanics.leash
-                        && position.distance(home.0) > awareness.leash + 2.0 * radius.0 =>
-                {
-                    // Chased too far: give up and walk back, ignoring enemies, as SC2 units leash.
-                    (Order::Move(home.0), None, None)
-                }
-                _ => {
-                    let chosen = pursued
-                        .filter(|t| t.armed && in_weapon_range(t))
-                        .map(|t| t.entity)
-                        .or_else(scan)
-                        .or_else(attacked_by)
-                        .or_else(called_by)
-                        .or_else(|| pursued.map(|t| t.entity));
-                    (Order::Idle, chosen, None)
-                }
-            },
+            scanning: !mechanics.scan_slots
+                || (now + scan_phase.0).is_multiple_of(SCAN_PERIOD)
+                || recovered,
         };
+        let (next_order, next_target, rest_at) =
+            looker.next_order(*order, current, recovering, home.0, mechanics);
         // An order that ended leaves the unit at rest where it is.
         if let Some(point) = rest_at {
             home.0 = position;

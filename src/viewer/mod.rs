@@ -33,7 +33,7 @@ use bevy::prelude::*;
 use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
 use bevy::window::{ExitCondition, WindowResolution};
 
-pub use driver::{Driver, DriverConfig, DriverMut, Speed};
+pub use driver::{Driver, DriverConfig, DriverMut, PlaybackSpeed};
 pub use pilot::Pilot;
 
 /// Every plugin of the viewer on top of Bevy's rendering ones.

@@ -32,8 +32,7 @@ pub struct Choice {
 
 impl Pilot {
     pub fn model(name: String, model: Model, scenario: &Scenario) -> anyhow::Result<Self> {
-        let adapted = model.adapt(scenario)?;
-        let policy = model.policy(&adapted);
+        let policy = model.policy(&model.adapt(scenario));
         Ok(Pilot::Model {
             name,
             model: Box::new(model),
@@ -54,7 +53,7 @@ impl Pilot {
     pub fn adapt(&mut self, scenario: &Scenario) -> anyhow::Result<Scenario> {
         match self {
             Pilot::Model { model, policy, .. } => {
-                let adapted = model.adapt(scenario)?;
+                let adapted = model.adapt(scenario);
                 **policy = model.policy(&adapted);
                 Ok(adapted)
             }

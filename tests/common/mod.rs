@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use skirmish::scenario::{Scenario, UnitType, UnitTypes, resolve_scenario};
-use skirmish::sim::{Simulation, SimulationOptions};
+use skirmish::sim::{Simulation, SimulationOptions, UnitState};
 
 pub fn scenario(name: &str) -> Scenario {
     resolve_scenario(name, &UnitTypes::shipped()).unwrap()
@@ -84,4 +84,20 @@ pub fn observed_states(
             state
         })
         .collect()
+}
+
+/// A unit's state, if it is alive.
+pub fn unit_state(sim: &mut Simulation, unit: bevy::prelude::Entity) -> Option<UnitState> {
+    sim.units().into_iter().find(|u| u.entity == unit)
+}
+
+/// `a` is within `tolerance` of `b`, relative to b's size (at least 1).
+pub fn close(a: f32, b: f32, tolerance: f32) -> bool {
+    (a - b).abs() <= tolerance * (1.0 + b.abs())
+}
+
+/// The network input of `scenario` at the tiny preset's screen size.
+pub fn tiny_input(scenario: &Scenario) -> skirmish::agent::batch::InputSpec {
+    let network = skirmish::agent::TrainConfig::tiny().network;
+    skirmish::agent::batch::InputSpec::new(scenario.features.clone(), &network)
 }

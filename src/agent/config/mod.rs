@@ -336,7 +336,7 @@ impl ExplorationConfig {
 
 impl TrainConfig {
     /// Values that deserialise but cannot work: (field, why).
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn check(&self) -> Result<(), (String, String)> {
         let fail = |field: &str, message: &str| Err((field.to_string(), message.to_string()));
         let n = &self.network;
         if !(4..=256).contains(&n.screen_size) {

@@ -62,7 +62,7 @@ impl TrainConfig {
             }
         }
         let config: Self = merged.try_into().expect("checked key by key");
-        config.validate()?;
+        config.check()?;
         Ok(config)
     }
 }
@@ -167,7 +167,7 @@ mod tests {
     #[test]
     fn only_a_first_block_of_one_patch_may_stride() {
         for name in crate::agent::PRESETS {
-            TrainConfig::preset(name).unwrap().validate().unwrap();
+            TrainConfig::preset(name).unwrap().check().unwrap();
         }
         let base = TrainConfig::cpu84();
         let trunk = |blocks: &str| format!("[network]\ntrunk = [{blocks}]\n");

@@ -64,28 +64,19 @@ impl TrainConfig {
         }
     }
 
-    /// This configuration with the learner's options beyond the reference all switched
-    /// on (`true`: joint selection, per-function screen heads, component-wise
-    /// exploration, 3-step returns, linear epsilon from the warm-up's end, random ties)
-    /// or all off (`false`: the reference behaviour).
-    pub fn with_options(mut self, on: bool) -> Self {
+    /// This configuration with every learner option beyond the reference switched on:
+    /// joint selection, per-function screen heads, component-wise exploration, 3-step
+    /// returns, linear epsilon from the warm-up's end, random ties.
+    pub fn with_all_learner_options(mut self) -> Self {
         let (n, e) = (&mut self.network, &mut self.exploration);
         let l = &mut self.learning;
-        if on {
-            n.screen_heads = ScreenHeads::PerFunction;
-            l.selection = Selection::Joint;
-            l.n_step = 3;
-            e.keep_greedy_pixel = 0.5;
-            e.schedule = Schedule::Linear;
-        } else {
-            n.screen_heads = ScreenHeads::Shared;
-            l.selection = Selection::FunctionHead;
-            l.n_step = 1;
-            e.keep_greedy_pixel = 0.0;
-            e.schedule = Schedule::Exponential;
-        }
-        e.from_warmup_end = on;
-        e.random_ties = on;
+        n.screen_heads = ScreenHeads::PerFunction;
+        l.selection = Selection::Joint;
+        l.n_step = 3;
+        e.keep_greedy_pixel = 0.5;
+        e.schedule = Schedule::Linear;
+        e.from_warmup_end = true;
+        e.random_ties = true;
         self
     }
 

@@ -65,6 +65,44 @@ pub fn write_report(plan: &Plan, command_line: &str) -> anyhow::Result<(PathBuf,
     let out = &plan.out;
     std::fs::create_dir_all(out.join(TABLES_DIR))?;
     std::fs::create_dir_all(out.join(PLOTS_DIR))?;
+    let mut md = heading(plan, command_line);
+    let facts: Vec<Vec<RunFacts>> = plan
+        .groups
+        .iter()
+        .map(|g| g.models.iter().map(|m| RunFacts::read(m)).collect())
+        .collect();
+    let missing: Vec<&str> = plan
+        .jobs
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| !job_recorded(plan, *i))
+        .map(|(_, j)| j.id.as_str())
+        .collect();
+    if missing.is_empty() {
+        let _ = writeln!(md, "\nAll {} jobs are done.\n", plan.jobs.len());
+    } else {
+        let _ = writeln!(
+            md,
+            "\n**{} of {} jobs are not done**: {}. Their cells show –.\n",
+            missing.len(),
+            plan.jobs.len(),
+            missing.join(", ")
+        );
+    }
+
+    md += &runs_section(plan, &facts);
+    md += &selections_section(plan);
+    for evaluation in &plan.experiment.evaluations {
+        md += &evaluation_section(plan, evaluation.name.get_ref())?;
+    }
+    md += &curves_section(plan, &facts)?;
+    let path = out.join(REPORT_FILE);
+    crate::agent::run::write_atomic(&path, md.as_bytes())?;
+    Ok((path, missing.len()))
+}
+
+/// The title, the description, how to reproduce it and what a smoke version changed.
+fn heading(plan: &Plan, command_line: &str) -> String {
     let experiment = &plan.experiment;
     let mut md = format!("# Experiment `{}`\n\n", experiment.name.get_ref());
     if !experiment.description.trim().is_empty() {
@@ -90,30 +128,12 @@ pub fn write_report(plan: &Plan, command_line: &str) -> anyhow::Result<(PathBuf,
         let _ = writeln!(md, "Smoke version: {}.", changes.join(", "));
     }
 
-    let facts: Vec<Vec<RunFacts>> = plan
-        .groups
-        .iter()
-        .map(|g| g.models.iter().map(|m| RunFacts::read(m)).collect())
-        .collect();
-    let missing: Vec<&str> = plan
-        .jobs
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| !job_recorded(plan, *i))
-        .map(|(_, j)| j.id.as_str())
-        .collect();
-    if missing.is_empty() {
-        let _ = writeln!(md, "\nAll {} jobs are done.\n", plan.jobs.len());
-    } else {
-        let _ = writeln!(
-            md,
-            "\n**{} of {} jobs are not done**: {}. Their cells show –.\n",
-            missing.len(),
-            plan.jobs.len(),
-            missing.join(", ")
-        );
-    }
+    md
+}
 
+/// Every model's training: steps, episodes, scores.
+fn runs_section(plan: &Plan, facts: &[Vec<RunFacts>]) -> String {
+    let mut md = String::new();
     md += "## Training runs\n\n";
     md += "Training score: wins + draws / 2 over the last 100 training episodes (exploring); \
            delivered: the networks the run delivers, its last or (validated runs) the \
@@ -131,7 +151,7 @@ pub fn write_report(plan: &Plan, command_line: &str) -> anyhow::Result<(PathBuf,
     .map(String::from)
     .to_vec();
     let mut rows = Vec::new();
-    for (group, facts) in plan.groups.iter().zip(&facts) {
+    for (group, facts) in plan.groups.iter().zip(facts) {
         for (model, f) in group.models.iter().zip(facts) {
             let greedy = f
                 .greedy
@@ -157,6 +177,12 @@ pub fn write_report(plan: &Plan, command_line: &str) -> anyhow::Result<(PathBuf,
     }
     md += &markdown_table(&header, &rows);
 
+    md
+}
+
+/// Each curriculum selection's candidates and choices.
+fn selections_section(plan: &Plan) -> String {
+    let mut md = String::new();
     let selections: Vec<_> = plan
         .jobs
         .iter()
@@ -211,10 +237,12 @@ pub fn write_report(plan: &Plan, command_line: &str) -> anyhow::Result<(PathBuf,
         }
     }
 
-    for evaluation in &experiment.evaluations {
-        md += &evaluation_section(plan, evaluation.name.get_ref())?;
-    }
+    md
+}
 
+/// Each group's curves, plotted.
+fn curves_section(plan: &Plan, facts: &[Vec<RunFacts>]) -> anyhow::Result<String> {
+    let mut md = String::new();
     md += "\n## Training curves\n\n";
     md += "Episode reward divided by the player's units at the episode's start, averaged \
            over the last 100 episodes; one line per replicate, the best (highest final \
@@ -224,7 +252,7 @@ pub fn write_report(plan: &Plan, command_line: &str) -> anyhow::Result<(PathBuf,
            the share of attack clicks on an enemy pixel, and, on their own scale, the score \
            of select_army minus that of no_op in each episode's first state and the screen \
            head's Q spread.\n\n";
-    for (group, facts) in plan.groups.iter().zip(&facts) {
+    for (group, facts) in plan.groups.iter().zip(facts) {
         if facts.iter().all(|f| f.episodes.is_empty()) {
             continue;
         }
@@ -242,9 +270,7 @@ pub fn write_report(plan: &Plan, command_line: &str) -> anyhow::Result<(PathBuf,
             let _ = writeln!(md, "![validation]({})\n", plan.relative(&validation));
         }
     }
-    let path = out.join(REPORT_FILE);
-    crate::agent::run::write_atomic(&path, md.as_bytes())?;
-    Ok((path, missing.len()))
+    Ok(md)
 }
 
 fn train_scenarios(plan: &Plan, model: &Path) -> String {

@@ -9,19 +9,19 @@ use crate::sim::GAME_LOOPS_PER_SECOND;
 
 /// Game speed: a multiple of real time (22.4 game loops/s), or as fast as possible.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Speed {
+pub enum PlaybackSpeed {
     Times(u32),
     Max,
 }
 
-impl Speed {
-    pub const ALL: [Speed; 6] = [
-        Speed::Times(1),
-        Speed::Times(2),
-        Speed::Times(4),
-        Speed::Times(8),
-        Speed::Times(16),
-        Speed::Max,
+impl PlaybackSpeed {
+    pub const ALL: [PlaybackSpeed; 6] = [
+        PlaybackSpeed::Times(1),
+        PlaybackSpeed::Times(2),
+        PlaybackSpeed::Times(4),
+        PlaybackSpeed::Times(8),
+        PlaybackSpeed::Times(16),
+        PlaybackSpeed::Max,
     ];
 
     fn index(self) -> usize {
@@ -38,25 +38,25 @@ impl Speed {
 
     pub fn label(self) -> String {
         match self {
-            Speed::Times(k) => format!("{k}x"),
-            Speed::Max => "max".to_string(),
+            PlaybackSpeed::Times(k) => format!("{k}x"),
+            PlaybackSpeed::Max => "max".to_string(),
         }
     }
 }
 
-impl std::str::FromStr for Speed {
+impl std::str::FromStr for PlaybackSpeed {
     type Err = String;
 
     fn from_str(s: &str) -> Result<Self, String> {
         let s = s.trim().to_ascii_lowercase();
         if s == "max" {
-            return Ok(Speed::Max);
+            return Ok(PlaybackSpeed::Max);
         }
         let invalid = || format!("speed {s:?}: give 1, 2, 4, 8, 16 (optionally with x) or max");
         let k: u32 = s.trim_end_matches('x').parse().map_err(|_| invalid())?;
         Self::ALL
             .into_iter()
-            .find(|sp| *sp == Speed::Times(k))
+            .find(|sp| *sp == PlaybackSpeed::Times(k))
             .ok_or_else(invalid)
     }
 }
@@ -72,7 +72,7 @@ struct Stats {
 
 #[derive(Resource)]
 pub struct PlaybackClock {
-    speed: Speed,
+    speed: PlaybackSpeed,
     paused: bool,
     /// Wall seconds the last frame of an episode stays up before the next one starts.
     hold: f32,
@@ -85,7 +85,7 @@ pub struct PlaybackClock {
 
 impl PlaybackClock {
     pub(super) fn new(
-        speed: Speed,
+        speed: PlaybackSpeed,
         paused: bool,
         max_seconds: Option<f64>,
         max_episodes: Option<u32>,
@@ -101,7 +101,7 @@ impl PlaybackClock {
         }
     }
 
-    pub fn speed(&self) -> Speed {
+    pub fn speed(&self) -> PlaybackSpeed {
         self.speed
     }
 
@@ -136,9 +136,9 @@ impl PlaybackClock {
     pub(super) fn count_episode(&mut self) {
         self.stats.episodes += 1;
         self.hold = match self.speed {
-            Speed::Times(1) => 1.0,
-            Speed::Times(_) => 0.4,
-            Speed::Max => 0.0,
+            PlaybackSpeed::Times(1) => 1.0,
+            PlaybackSpeed::Times(_) => 0.4,
+            PlaybackSpeed::Max => 0.0,
         };
     }
 
@@ -161,7 +161,7 @@ impl PlaybackClock {
 
     /// Game loops earned by `seconds` of wall time at `Times(k)`.
     pub(super) fn earn(&mut self, seconds: f32) {
-        if let Speed::Times(k) = self.speed {
+        if let PlaybackSpeed::Times(k) = self.speed {
             self.budget += seconds as f64 * k as f64 * GAME_LOOPS_PER_SECOND as f64;
         }
     }
@@ -177,7 +177,7 @@ impl PlaybackClock {
 
     /// After a stall (a slow frame, a hold), playback does not race to catch up.
     pub(super) fn cap_budget(&mut self) {
-        if let Speed::Times(k) = self.speed {
+        if let PlaybackSpeed::Times(k) = self.speed {
             self.budget = self.budget.min(k as f64 * 2.0);
         }
     }

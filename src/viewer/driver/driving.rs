@@ -6,7 +6,7 @@ use std::time::Instant;
 use bevy::ecs::system::{SystemParam, SystemState};
 use bevy::prelude::*;
 
-use super::clock::{PlaybackClock, Speed};
+use super::clock::{PlaybackClock, PlaybackSpeed};
 use super::game::{Frame, Game};
 use super::hot_reload::HotReload;
 use super::messages::HudMessages;
@@ -52,7 +52,7 @@ impl Driving<'_> {
             return;
         }
         match self.clock.speed() {
-            Speed::Max => {
+            PlaybackSpeed::Max => {
                 // Whole agent steps for at most ~15 ms, so that the window stays responsive.
                 let start = Instant::now();
                 while !self.stopped() && !self.clock.holding() {
@@ -63,7 +63,7 @@ impl Driving<'_> {
                 }
                 self.clock.end_hold();
             }
-            Speed::Times(_) => {
+            PlaybackSpeed::Times(_) => {
                 self.clock.earn(seconds);
                 while !self.stopped() && self.clock.take_loop() {
                     self.show_next_frame();
@@ -141,7 +141,7 @@ impl Driving<'_> {
     }
 
     fn agent_step(&mut self) -> anyhow::Result<()> {
-        let capture = self.clock.speed() != Speed::Max;
+        let capture = self.clock.speed() != PlaybackSpeed::Max;
         let step = self.game.step(self.sink.episodes().len(), capture)?;
         self.clock.count_step(step.game_loops);
         self.sink.step(&step.action, step.reward);

@@ -23,7 +23,7 @@ use std::path::PathBuf;
 
 use bevy::prelude::*;
 
-pub use clock::{PlaybackClock, Speed};
+pub use clock::{PlaybackClock, PlaybackSpeed};
 pub use driving::{DriverMut, Driving};
 pub use game::{Frame, Game, StepView};
 pub use hot_reload::HotReload;
@@ -44,7 +44,7 @@ pub struct DriverConfig {
     pub unit_types: UnitTypes,
     pub seed: u64,
     pub pilot: Pilot,
-    pub speed: Speed,
+    pub speed: PlaybackSpeed,
     pub paused: bool,
     /// Write the recording here after every episode.
     pub record: Option<PathBuf>,
@@ -65,7 +65,7 @@ impl DriverConfig {
             unit_types: UnitTypes::shipped(),
             seed: 0,
             pilot,
-            speed: Speed::Times(1),
+            speed: PlaybackSpeed::Times(1),
             paused: false,
             record: None,
             hot_reload: false,
