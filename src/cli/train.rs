@@ -12,6 +12,7 @@ use skirmish::agent::run::{EVAL_FILE, RunConfig, lock_run_dir, new_run_dir, read
 use skirmish::agent::{DeviceChoice, Resumed, TrainConfig, TrainOptions, Trainer, device};
 use skirmish::eval::{EvalRow, markdown};
 use skirmish::files::read_json;
+use skirmish::scenario::Scenario;
 
 use super::{Context, at_least_one, progress_bar, threads};
 
@@ -88,15 +89,18 @@ pub fn run(args: TrainArgs, context: &Context) -> anyhow::Result<()> {
     }
 }
 
-/// The run the command line asks for.
-fn requested_run(args: &TrainArgs, context: &Context) -> anyhow::Result<RunConfig> {
+/// The run the command line asks for, with its scenarios loaded.
+fn requested_run(
+    args: &TrainArgs,
+    context: &Context,
+) -> anyhow::Result<(RunConfig, Vec<Scenario>)> {
     let mut config = TrainConfig::resolve(&args.preset, args.config.as_deref())?;
     if let Some(envs) = args.envs {
         config.envs = envs;
     }
     let scenarios = context.scenarios(&args.scenario)?;
     let first = scenarios.first().context("no scenario to train on")?;
-    Ok(RunConfig::new(
+    let run = RunConfig::new(
         args.scenario.clone(),
         first.features.clone(),
         args.steps,
@@ -104,13 +108,14 @@ fn requested_run(args: &TrainArgs, context: &Context) -> anyhow::Result<RunConfi
         args.preset.clone(),
         args.init_from.clone(),
         config,
-    ))
+    );
+    Ok((run, scenarios))
 }
 
 fn train(args: &TrainArgs, context: &Context) -> anyhow::Result<()> {
-    let run = requested_run(args, context)?;
+    let (run, scenarios) = requested_run(args, context)?;
     let out = new_run_dir(args.out.as_deref(), &run.scenarios, &run.preset, run.seed)?;
-    let options = options(&run, &out, args, context)?;
+    let options = options(&run, scenarios, &out, args)?;
     eprintln!(
         "training component-action DQN on {} for {} env steps (preset {}, seed {}) -> {}",
         run.scenarios.join(", "),
@@ -128,7 +133,7 @@ fn train(args: &TrainArgs, context: &Context) -> anyhow::Result<()> {
 /// `train --resume DIR`: the run's recorded configuration, continued from its checkpoint.
 fn resume(dir: &Path, args: &TrainArgs, context: &Context) -> anyhow::Result<()> {
     let run = read_run_config(dir)?;
-    let options = options(&run, dir, args, context)?;
+    let options = options(&run, context.scenarios(&run.scenarios)?, dir, args)?;
     let start = Instant::now();
     match skirmish::agent::resume(options, &progress_bar(run.steps, "env steps"))? {
         Resumed::AlreadyFinished(info) => eprintln!(
@@ -152,7 +157,7 @@ fn resume(dir: &Path, args: &TrainArgs, context: &Context) -> anyhow::Result<()>
 /// own (one training per process keeps each run the same as when trained alone), then
 /// the best-validated one delivered.
 fn train_learners(args: &TrainArgs, context: &Context) -> anyhow::Result<()> {
-    let run = requested_run(args, context)?;
+    let (run, _) = requested_run(args, context)?;
     anyhow::ensure!(
         run.train.validation.every > 0,
         "--learners {}: learners are chosen by their validations, and this configuration \
@@ -287,14 +292,14 @@ fn report_learners(dir: &Path, scenarios: &[String], start: Instant) -> anyhow::
     Ok(())
 }
 
-/// The options `run` trains with, on the device `--device` picks.
+/// The options `run` trains with on `scenarios` (its own, loaded), on the device
+/// `--device` picks.
 fn options(
     run: &RunConfig,
+    scenarios: Vec<Scenario>,
     out: &Path,
     args: &TrainArgs,
-    context: &Context,
 ) -> anyhow::Result<TrainOptions> {
-    let scenarios = context.scenarios(&run.scenarios)?;
     let (device, line) = device::select(args.device)?;
     eprintln!("{line}");
     let out = Some(out.to_path_buf());
