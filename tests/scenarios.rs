@@ -146,6 +146,41 @@ fn mixed_armies_name_their_groups_and_take_fixed_counts() {
 }
 
 #[test]
+fn spawn_points_are_one_per_army_or_one_per_group() {
+    let two_groups = "count = 8\nthen = [{ unit = \"Marine\", count = 1 }]";
+    let text = |points: &str, opening: &str| {
+        let armies = GOOD.replacen("count = 8", two_groups, 1);
+        format!("{armies}\n[spawn]\npoints = {points}\n\n[opening]\nattack_move_to = {opening}\n")
+    };
+    let with = |points: &str, opening: &str| parse(&text(points, opening));
+    let s = with(
+        "[[[2, 2], [6, 2]], [18, 8]]",
+        "{ between = [[2, 2], [6, 2]] }",
+    )
+    .unwrap();
+    assert_eq!(
+        s.spawn.points,
+        Some([vec![[2.0, 2.0], [6.0, 2.0]], vec![[18.0, 8.0]]])
+    );
+    let three = "[[[2, 2], [6, 2], [4, 4]], [18, 8]]";
+    let err = with(three, "[2, 2]").unwrap_err();
+    let line = text(three, "[2, 2]")
+        .lines()
+        .position(|l| l.starts_with("points"))
+        .unwrap()
+        + 1;
+    assert_eq!((err.line, err.field.as_str()), (line, "spawn.points"));
+    assert!(err.message.contains("2 groups and 3 points"), "{err}");
+    let err = with("[[2, 2], [18, 8]]", "{ between = [[2, 2], [60, 2]] }").unwrap_err();
+    assert_eq!(err.field, "opening.attack_move_to", "{err}");
+    assert!(
+        err.message
+            .contains("[60.0, 2.0] is not on the 22 x 16 map"),
+        "{err}"
+    );
+}
+
+#[test]
 fn a_wrong_type_for_a_number_names_the_field() {
     expect_error("height = 16", "height = \"tall\"", "height", "");
 }

@@ -78,6 +78,7 @@ fn observation_and_state_sizes_are_smacs() {
         ("3s_vs_4z", 42, 61, 10),
         ("3s_vs_5z", 48, 68, 11),
         ("6h_vs_8z", 78, 140, 14),
+        ("2m_vs_1z", 16, 26, 7),
     ];
     assert_eq!(expected.len(), SMAC_MAPS.len());
     for (name, obs, state, actions) in expected {
@@ -291,4 +292,33 @@ fn mixed_maps_number_stalkers_first_and_set_smacs_type_bits() {
     let enemies = &state[35..65];
     assert_eq!(enemies[4..6], [0.0, 1.0]);
     assert_eq!(enemies[4 * 6 + 4..4 * 6 + 6], [1.0, 0.0]);
+}
+
+#[test]
+fn two_marines_start_apart_and_the_zealot_charges_a_point_drawn_between_them() {
+    use skirmish::sim::{Order, Side, Simulation};
+    let scenario = SmacMap::named("2m_vs_1z").unwrap().scenario();
+    let mut sim = Simulation::new(scenario, 9);
+    let mut goals = Vec::new();
+    for _ in 0..20 {
+        sim.reset();
+        sim.advance(1);
+        let units = sim.units();
+        let marines: Vec<_> = units.iter().filter(|u| u.side == Side::Player).collect();
+        // gf_Spawn: one Marine at each of SMAC's (13, 12) and (19, 12), the Zealot at (16, 19).
+        assert_eq!(marines.len(), 2);
+        assert!((marines[0].position - bevy::math::Vec2::new(7.0, 6.0)).length() < 0.2);
+        assert!((marines[1].position - bevy::math::Vec2::new(13.0, 6.0)).length() < 0.2);
+        let zealot = units.iter().find(|u| u.side == Side::Enemy).unwrap();
+        let Order::AttackMove(goal) = zealot.order else {
+            panic!("the Zealot should attack-move, not {:?}", zealot.order);
+        };
+        assert!((7.0..=13.0).contains(&goal.x) && goal.y == 6.0, "{goal}");
+        goals.push(goal.x);
+    }
+    // A new point every episode, spread over the segment.
+    let (lo, hi) = goals
+        .iter()
+        .fold((f32::MAX, f32::MIN), |(lo, hi), x| (lo.min(*x), hi.max(*x)));
+    assert!(lo < 8.5 && hi > 11.5, "{goals:?}");
 }

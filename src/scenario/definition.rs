@@ -177,6 +177,11 @@ impl Army {
         self.count.max() + self.then.iter().map(|(_, n)| n).sum::<u32>()
     }
 
+    /// How many groups (unit types in creation order) the army has.
+    pub fn group_count(&self) -> usize {
+        1 + self.then.len()
+    }
+
     /// Units after the first type's.
     pub fn later_units(&self) -> u32 {
         self.then.iter().map(|(_, n)| n).sum()
@@ -207,14 +212,16 @@ impl Count {
 /// the player's point reflection unit by unit when the armies mirror each other, and
 /// overlaps moved apart as SC2 places units. Without (or with [`Mechanics::spawn_boxes`]
 /// off): one compact cluster per army in its half of the map, the cluster settings below.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SpawnConfig {
     pub boxes: Option<[SpawnBox; 2]>,
-    /// Each army created at one point, the player's first (SMAC's maps:
-    /// `CreateUnitsWithDefaultFacing(n, type, 0, player, point)`), SC2's placement moving
-    /// each unit off those already there. No coin: the sides keep their points.
+    /// Where each army is created, the player's first (SMAC's maps:
+    /// `CreateUnitsWithDefaultFacing(n, type, 0, player, point)`): one point for all of an
+    /// army's groups, or one per group (2m_vs_1z creates its two Marines apart). SC2's
+    /// placement moves each unit off those already there. No coin: the sides keep their
+    /// points.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub points: Option<[[f32; 2]; 2]>,
+    pub points: Option<[Vec<[f32; 2]>; 2]>,
     /// Distance kept between a cluster and the map edge.
     pub edge_margin: f32,
     /// Smallest distance between the two clusters' facing edges.
@@ -269,6 +276,10 @@ pub enum OpeningTarget {
     PlayerSpawnCentre,
     /// A fixed point of the map.
     Point([f32; 2]),
+    /// A point drawn each episode uniformly between two points, one draw per axis (SMAC's
+    /// 2m_vs_1z: `libNtve_gf_RandomPointBetweenPoints`; its two points share y, so the draw
+    /// is uniform on the segment between them whichever way SC2 draws it).
+    Between([f32; 2], [f32; 2]),
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

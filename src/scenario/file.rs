@@ -103,10 +103,27 @@ enum CountFile {
 #[serde(deny_unknown_fields)]
 struct SpawnFile {
     boxes: Option<Spanned<Vec<BoxFile>>>,
-    points: Option<Spanned<[[f32; 2]; 2]>>,
+    points: Option<Spanned<[PointsFile; 2]>>,
     edge_margin: Option<Spanned<f32>>,
     separation: Option<Spanned<f32>>,
     gap: Option<Spanned<f32>>,
+}
+
+/// One army's creation points: `[x, y]` for all its groups, or `[[x, y], ...]` one per group.
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum PointsFile {
+    One([f32; 2]),
+    PerGroup(Vec<[f32; 2]>),
+}
+
+impl PointsFile {
+    fn points(&self) -> Vec<[f32; 2]> {
+        match self {
+            PointsFile::One(p) => vec![*p],
+            PointsFile::PerGroup(points) => points.clone(),
+        }
+    }
 }
 
 #[derive(Deserialize)]
@@ -129,6 +146,7 @@ struct OpeningFile {
 enum TargetFile {
     Named(String),
     Point([f32; 2]),
+    Between { between: [[f32; 2]; 2] },
 }
 
 #[derive(Deserialize)]
@@ -246,6 +264,24 @@ impl ScenarioFile {
         let spawn = self.spawn_config(&check, map)?;
         let player = self.army("player", &self.player, unit_types, &spawn, source, map)?;
         let enemy = self.army("enemy", &self.enemy, unit_types, &spawn, source, map)?;
+        if let (Some(points), Some(given)) = (&spawn.points, &self.spawn.points) {
+            for ((side, army), points) in
+                [("player", &player), ("enemy", &enemy)].iter().zip(points)
+            {
+                if points.len() != 1 && points.len() != army.group_count() {
+                    return Err(source.error(
+                        given.span(),
+                        "spawn.points",
+                        format!(
+                            "the {side} has {} groups and {} points: give one point for the \
+                             army or one per group",
+                            army.group_count(),
+                            points.len()
+                        ),
+                    ));
+                }
+            }
+        }
         if let (Some([a, b]), Some(list)) = (spawn.boxes, &self.spawn.boxes)
             && player.mirrors(&enemy)
             && (a.half_size() - b.half_size()).abs().max_element() > 1e-4
@@ -360,19 +396,23 @@ impl ScenarioFile {
                     "give one layout: spawn.boxes or spawn.points, not both",
                 ));
             }
-            Some(points) if !points.get_ref().iter().all(|p| on_map(map, *p)) => {
-                return Err(check.source.error(
-                    points.span(),
-                    "spawn.points",
-                    format!(
-                        "{:?} is not allowed: both points must be on the {} x {} map",
-                        points.get_ref(),
-                        map.x,
-                        map.y
-                    ),
-                ));
+            Some(points) => {
+                let armies = points.get_ref().each_ref().map(PointsFile::points);
+                let flat = armies.iter().flatten();
+                if armies.iter().any(Vec::is_empty) || !flat.clone().all(|p| on_map(map, *p)) {
+                    return Err(check.source.error(
+                        points.span(),
+                        "spawn.points",
+                        format!(
+                            "{armies:?} is not allowed: each army needs its point (or one per \
+                             group), every point on the {} x {} map",
+                            map.x, map.y
+                        ),
+                    ));
+                }
+                Some(armies)
             }
-            points => points.as_ref().map(|p| *p.get_ref()),
+            None => None,
         };
         let cluster = SpawnConfig::CLUSTER;
         Ok(SpawnConfig {
@@ -521,28 +561,35 @@ impl ScenarioFile {
     fn opening(&self, source: &Source, map: Vec2) -> Result<Opening, AssetError> {
         let attack_move_to = match &self.opening.attack_move_to {
             None => OpeningTarget::PlayerSpawnCentre,
-            Some(target) => match target.get_ref() {
-                TargetFile::Named(name) if name == "player_spawn_centre" => {
-                    OpeningTarget::PlayerSpawnCentre
+            Some(target) => {
+                let bad = |message: String| {
+                    source.error(target.span(), "opening.attack_move_to", message)
+                };
+                let points: &[[f32; 2]] = match target.get_ref() {
+                    TargetFile::Named(_) => &[],
+                    TargetFile::Point(p) => std::slice::from_ref(p),
+                    TargetFile::Between { between } => between,
+                };
+                if let Some(off) = points.iter().find(|p| !on_map(map, **p)) {
+                    return Err(bad(format!(
+                        "{off:?} is not on the {} x {} map",
+                        map.x, map.y
+                    )));
                 }
-                TargetFile::Point(p) if on_map(map, *p) => OpeningTarget::Point(*p),
-                TargetFile::Named(name) => {
-                    return Err(source.error(
-                        target.span(),
-                        "opening.attack_move_to",
-                        format!(
-                            "`{name}` is not allowed: \"player_spawn_centre\" or a point [x, y]"
-                        ),
-                    ));
+                match target.get_ref() {
+                    TargetFile::Named(name) if name == "player_spawn_centre" => {
+                        OpeningTarget::PlayerSpawnCentre
+                    }
+                    TargetFile::Named(name) => {
+                        return Err(bad(format!(
+                            "`{name}` is not allowed: \"player_spawn_centre\", a point [x, y] \
+                             or {{ between = [[x, y], [x, y]] }}"
+                        )));
+                    }
+                    TargetFile::Point(p) => OpeningTarget::Point(*p),
+                    TargetFile::Between { between: [a, b] } => OpeningTarget::Between(*a, *b),
                 }
-                TargetFile::Point(p) => {
-                    return Err(source.error(
-                        target.span(),
-                        "opening.attack_move_to",
-                        format!("{p:?} is not on the {} x {} map", map.x, map.y),
-                    ));
-                }
-            },
+            }
         };
         Ok(Opening {
             attack_move_to,

@@ -10,8 +10,9 @@
 use bevy::prelude::*;
 
 use super::components::*;
-use super::episode::{ActiveScenario, EpisodeState};
+use super::episode::{ActiveScenario, EpisodeState, SimRng};
 use super::orders::group_goals_on_map;
+use super::spawn;
 use super::{EpisodeStart, EpisodeStartSet};
 use crate::scenario::OpeningTarget;
 
@@ -29,6 +30,7 @@ impl Plugin for BuiltInOpponentPlugin {
 fn open_the_attack(
     scenario: Res<ActiveScenario>,
     episode: Res<EpisodeState>,
+    mut rng: ResMut<SimRng>,
     mut units: Query<(Entity, &Side, &Transform, &Radius, &mut Order)>,
 ) {
     let army: Vec<(Entity, Vec2, f32)> = units
@@ -51,6 +53,13 @@ fn open_the_attack(
         }
         OpeningTarget::PlayerSpawnCentre => episode.player_spawn_centre,
         OpeningTarget::Point(p) => p.into(),
+        OpeningTarget::Between(a, b) => {
+            let (lo, hi) = (Vec2::from(a).min(b.into()), Vec2::from(a).max(b.into()));
+            Vec2::new(
+                spawn::uniform(&mut rng.0, lo.x, hi.x),
+                spawn::uniform(&mut rng.0, lo.y, hi.y),
+            )
+        }
     };
     let circles: Vec<(Vec2, f32)> = army.iter().map(|(_, p, r)| (*p, *r)).collect();
     for ((entity, ..), goal) in army

@@ -4,8 +4,8 @@
 //!   unit i is the point reflection of the player's unit i (mirrored armies), and a unit
 //!   created on top of another is moved to the nearest free spot, as SC2 places units
 //!   created without `c_unitCreateIgnorePlacement`;
-//! - points, as SMAC's maps do it: each army created at its own fixed point, units moved
-//!   off each other as SC2 places them;
+//! - points, as SMAC's maps do it: each army (or each of its groups) created at its own
+//!   fixed point, units moved off each other as SC2 places them;
 //! - a cluster: one compact random cluster for the player's army on a random side, and the
 //!   enemy's as its point reflection through the map centre (the older scenarios).
 
@@ -13,7 +13,7 @@ use bevy::math::Vec2;
 use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 
-use crate::scenario::{Count, Scenario, SpawnBox, SpawnConfig};
+use crate::scenario::{Army, Count, Scenario, SpawnBox, SpawnConfig};
 
 /// Where each army starts this episode.
 #[derive(Debug, Clone, PartialEq)]
@@ -42,13 +42,19 @@ pub fn layout(scenario: &Scenario, rng: &mut Pcg64Mcg) -> Layout {
     } else {
         draw_count(scenario.enemy.count, rng)
     };
-    let radii = |army: &crate::scenario::Army, first: u32| -> Vec<f32> {
+    let radii = |army: &Army, first: u32| -> Vec<f32> {
         army.roster(first).iter().map(|u| u.radius).collect()
     };
     let player = radii(&scenario.player, player_count);
     let enemy = radii(&scenario.enemy, enemy_count);
-    match (scenario.spawn.points, scenario.spawn_boxes()) {
-        (Some(points), _) => at_points(scenario, points, &player, &enemy),
+    match (&scenario.spawn.points, scenario.spawn_boxes()) {
+        (Some(points), _) => at_points(
+            scenario,
+            points,
+            [player_count, enemy_count],
+            &player,
+            &enemy,
+        ),
         (None, Some(boxes)) => scatter(scenario, boxes, &player, &enemy, rng),
         // A cluster has one spacing: the largest unit's.
         (None, None) => clustered(scenario, &player, &enemy, rng),
@@ -62,26 +68,35 @@ fn largest(radii: &[f32]) -> f32 {
 /// The points layout (see the module's notes): nothing is drawn.
 fn at_points(
     scenario: &Scenario,
-    [player_point, enemy_point]: [[f32; 2]; 2],
+    [player_points, enemy_points]: &[Vec<[f32; 2]>; 2],
+    [player_first, enemy_first]: [u32; 2],
     player_radii: &[f32],
     enemy_radii: &[f32],
 ) -> Layout {
     let map = Vec2::new(scenario.map_width, scenario.map_height);
     let mut placed: Vec<(Vec2, f32)> = Vec::with_capacity(player_radii.len() + enemy_radii.len());
-    let mut army = |point: [f32; 2], radii: &[f32]| -> Vec<Vec2> {
-        (radii.iter())
-            .map(|&radius| {
-                let p = place(&placed, point.into(), radius, map);
+    let mut army = |army: &Army, first: u32, points: &[[f32; 2]], radii: &[f32]| -> Vec<Vec2> {
+        // One point for the army, or one per group.
+        let group_point = |group: usize| Vec2::from(points[group.min(points.len() - 1)]);
+        (army.groups(first).enumerate())
+            .flat_map(|(group, (_, n))| std::iter::repeat_n(group_point(group), n as usize))
+            .zip(radii)
+            .map(|(point, &radius)| {
+                let p = place(&placed, point, radius, map);
                 placed.push((p, radius));
                 p
             })
             .collect()
     };
-    let player = army(player_point, player_radii);
-    let enemy = army(enemy_point, enemy_radii);
+    let player = army(&scenario.player, player_first, player_points, player_radii);
+    let enemy = army(&scenario.enemy, enemy_first, enemy_points, enemy_radii);
+    let centre = |points: &[[f32; 2]]| {
+        points.iter().copied().map(Vec2::from).sum::<Vec2>() / points.len() as f32
+    };
+    let (player_centre, enemy_centre) = (centre(player_points), centre(enemy_points));
     Layout {
-        player_on_left: player_point[0] <= enemy_point[0],
-        player_spawn_centre: player_point.into(),
+        player_on_left: player_centre.x <= enemy_centre.x,
+        player_spawn_centre: player_centre,
         player,
         enemy,
     }
@@ -192,7 +207,7 @@ fn clustered(
 ) -> Layout {
     let (player_radius, enemy_radius) = (largest(player_radii), largest(enemy_radii));
     let player_on_left = rng.random_bool(0.5);
-    let spawn = scenario.spawn;
+    let spawn = &scenario.spawn;
     let (w, h) = (scenario.map_width, scenario.map_height);
     let reflect = |p: Vec2| Vec2::new(w, h) - p;
 
@@ -297,8 +312,8 @@ fn recentre(points: &mut [Vec2]) {
     points.iter_mut().for_each(|p| *p -= mid);
 }
 
-/// Uniform in [lo, hi]; the midpoint when the interval is empty (validation keeps that rare).
-fn uniform(rng: &mut Pcg64Mcg, lo: f32, hi: f32) -> f32 {
+/// Uniform in [lo, hi]; the midpoint, drawing nothing, when the interval is empty.
+pub(super) fn uniform(rng: &mut Pcg64Mcg, lo: f32, hi: f32) -> f32 {
     if hi > lo {
         rng.random_range(lo..=hi)
     } else {

@@ -71,7 +71,7 @@ const ZEALOTS_AND_STALKERS: [&str; 2] = ["Zealot", "Stalker"];
 const NO_TYPES: [&str; 0] = [];
 
 /// SMAC's maps shipped here, in `smac_maps.py`'s order.
-pub const SMAC_MAPS: [SmacMap; 13] = [
+pub const SMAC_MAPS: [SmacMap; 14] = [
     smac_map!("3m", 3, 3, 60, Terran, Terran, MARINE_BAND),
     smac_map!("8m", 8, 8, 120, Terran, Terran, MARINE_BAND),
     smac_map!("25m", 25, 25, 150, Terran, Terran, MARINE_BAND),
@@ -104,6 +104,7 @@ pub const SMAC_MAPS: [SmacMap; 13] = [
     smac_map!("3s_vs_3z", 3, 3, 150, Protoss, Protoss, [0.0, 0.0]),
     smac_map!("3s_vs_4z", 3, 4, 200, Protoss, Protoss, [0.0, 0.0]),
     smac_map!("3s_vs_5z", 3, 5, 250, Protoss, Protoss, [0.0, 0.0]),
+    smac_map!("2m_vs_1z", 2, 1, 150, Terran, Protoss, [6.0, 6.0]),
     smac_map!("6h_vs_8z", 6, 8, 150, Zerg, Protoss, [8.0, 8.0]),
 ];
 
@@ -112,11 +113,7 @@ impl SmacMap {
     pub fn named(name: &str) -> Result<&'static SmacMap, String> {
         SMAC_MAPS.iter().find(|m| m.name == name).ok_or_else(|| {
             let known: Vec<&str> = SMAC_MAPS.iter().map(|m| m.name).collect();
-            format!(
-                "unknown SMAC map {name:?} (shipped: {}; 2m_vs_1z needs two spawn points for \
-                 one army and a random opening point, which scenarios cannot express yet)",
-                known.join(", ")
-            )
+            format!("unknown SMAC map {name:?} (shipped: {})", known.join(", "))
         })
     }
 
@@ -194,6 +191,6 @@ mod tests {
             ];
             assert!(far.iter().all(|x| *x <= MAP_SIZE), "{}", map.name);
         }
-        assert!(SmacMap::named("2m_vs_1z").unwrap_err().contains("3m, 8m"));
+        assert!(SmacMap::named("MMM").unwrap_err().contains("3m, 8m"));
     }
 }
