@@ -518,3 +518,24 @@ fn ranged_count_is_drawn_per_episode_and_equal_on_both_sides() {
     }
     assert!(sizes.len() > 3, "{sizes:?}");
 }
+
+#[test]
+fn a_unit_walks_right_up_to_each_map_edge() {
+    // The edges are walls just outside the 22 x 16 map: a unit sent beyond one stops with
+    // its side on it, however long it keeps pushing.
+    for (goal, edge) in [
+        (Vec2::new(11.0, -5.0), Vec2::new(11.0, 0.0)),
+        (Vec2::new(11.0, 21.0), Vec2::new(11.0, 16.0)),
+        (Vec2::new(-5.0, 8.0), Vec2::new(0.0, 8.0)),
+        (Vec2::new(27.0, 8.0), Vec2::new(22.0, 8.0)),
+    ] {
+        let mut sim = sandbox();
+        let marine = sim.spawn_unit(&unit("Marine"), Side::Player, Vec2::new(11.0, 8.0));
+        bystander(&mut sim, Side::Enemy);
+        sim.order(marine, Order::Move(goal)).unwrap();
+        run(&mut sim, 22 * 8);
+        let at = unit_state(&mut sim, marine).unwrap().position;
+        let gap = at.distance(edge) - 0.375;
+        assert!(gap.abs() < 0.01, "toward {goal}: {gap} from the edge");
+    }
+}

@@ -169,14 +169,15 @@ type RapierContext<'a> = (
 /// detection means something). A unit's centre never leaves the map: a crowd pressing
 /// into an edge can squeeze a body deeper into the wall than one solver iteration undoes
 /// (the action fuzzer found a Stalker's centre 0.11 beyond the edge on 32s), so it is put
-/// back on it.
+/// back on it. The map's edges are bodies too, centred just outside it, and stay where they
+/// are.
 fn step_physics(
     context: Single<RapierContext>,
     timestep_mode: Res<TimestepMode>,
     time: Res<Time>,
     scenario: Res<ActiveScenario>,
     wishes: Query<(&RapierRigidBodyHandle, &Velocity, Option<Ref<Dominance>>)>,
-    mut units: Query<(&RapierRigidBodyHandle, &mut Transform)>,
+    mut units: Query<(&RapierRigidBodyHandle, &mut Transform), Without<MapEdge>>,
 ) {
     let (mut simulation, mut colliders, mut joints, mut rigid_bodies, config, mut render_time) =
         context.into_inner();
