@@ -1,11 +1,15 @@
 //! `train --learners N`: independent learners, each a real `skirmish train` process in a
-//! run directory of its own, and the best-validated one delivered.
+//! run directory of its own, and the best of their networks on fresh episodes delivered.
 
 use std::path::Path;
 
 use skirmish::agent::learners::{self, learner_dir};
-use skirmish::agent::run::{self, CONFIG_FILE, LEARNERS_FILE, MODEL_FILE, VALIDATION_FILE};
+use skirmish::agent::run::{
+    self, CONFIG_FILE, EVAL_FILE, LAST_MODEL_FILE, LEARNERS_FILE, MODEL_FILE, Networks,
+    VALIDATION_FILE,
+};
 use skirmish::agent::{Model, Validation};
+use skirmish::eval::EvalRow;
 
 mod common;
 
@@ -35,46 +39,106 @@ fn best_score(dir: &Path) -> f64 {
         .fold(f64::MIN, f64::max)
 }
 
+/// `skirmish eval`'s greedy score of a run's networks on 4m.
+fn eval_score(dir: &Path, last: bool, episodes: u32, seed: u64) -> f64 {
+    let (dir, episodes, seed) = (
+        dir.display().to_string(),
+        episodes.to_string(),
+        seed.to_string(),
+    );
+    let mut args = vec![
+        "eval",
+        "--model",
+        &dir,
+        "--scenario",
+        "4m",
+        "--device",
+        "cpu",
+    ];
+    args.extend(["--episodes", &episodes, "--seed", &seed]);
+    if last {
+        args.push("--last");
+    }
+    let (ok, stdout, stderr) = common::run_binary(&args);
+    assert!(ok, "{stderr}");
+    let row = stdout
+        .lines()
+        .find(|l| l.contains(&dir))
+        .expect("the model's row");
+    let score = row.trim_end_matches('|').rsplit('|').next().unwrap();
+    score.trim().parse().unwrap()
+}
+
 #[test]
-fn learners_train_as_they_would_alone_and_the_best_validated_is_delivered() {
+fn learners_train_as_they_would_alone_and_the_best_networks_are_delivered() {
     let root = common::fresh_dir("learners");
     let config = validated_config(&root);
     let dir = root.join("run");
     let out = dir.display().to_string();
     let (ok, stderr) = train(&[
         "--seed",
-        "1",
+        "11",
         "--learners",
         "2",
         "--threads",
         "2",
         "--config",
         &config,
+        "--selection-episodes",
+        "40",
         "--out",
         &out,
     ]);
     assert!(ok, "{stderr}");
 
     let record = learners::read_learners(&dir).unwrap().unwrap();
-    // Seed 1 of a 2-learner run: seeds 2 and 3, apart from seed 0's 0 and 1.
-    assert_eq!(record.seeds, vec![2, 3]);
+    // Seed 11 of a 2-learner run: seeds 22 and 23, apart from seed 10's 20 and 21.
+    assert_eq!(record.seeds, vec![22, 23]);
     let scores: Vec<f64> = (0..2).map(|i| best_score(&learner_dir(&dir, i))).collect();
     assert_eq!(record.best_validation, scores);
-    let chosen = learners::best_learner(&scores).unwrap();
+    assert_eq!(record.selection_episodes, 40);
+    assert_eq!(record.candidates.len(), 2);
+    let (chosen, networks) = learners::best_candidate(&record.candidates).unwrap();
     assert_eq!(record.chosen, Some(chosen));
+    assert_eq!(record.chosen_networks, Some(networks));
+    // Learner 0's last networks win here, so the delivery puts them in the model's place.
+    assert_eq!(networks, Networks::Last);
 
-    // The run directory is the chosen learner's run.
+    // Each candidate's score is `skirmish eval`'s on the selection episodes.
+    let seed = record.selection_seed.unwrap();
+    for (i, scores) in record.candidates.iter().enumerate() {
+        let learner = learner_dir(&dir, i);
+        assert_eq!(scores.validated, eval_score(&learner, false, 40, seed));
+        assert_eq!(scores.last, eval_score(&learner, true, 40, seed));
+    }
+
+    // The run directory is the chosen learner's run, delivering its last networks,
+    // evaluated on the learner's own final-evaluation episodes.
     let from = learner_dir(&dir, chosen);
-    for file in [MODEL_FILE, VALIDATION_FILE, CONFIG_FILE] {
+    for (file, source) in [
+        (MODEL_FILE, LAST_MODEL_FILE),
+        (VALIDATION_FILE, VALIDATION_FILE),
+        (CONFIG_FILE, CONFIG_FILE),
+    ] {
         assert_eq!(
             std::fs::read(dir.join(file)).unwrap(),
-            std::fs::read(from.join(file)).unwrap(),
+            std::fs::read(from.join(source)).unwrap(),
             "{file}"
         );
     }
+    let delivered = run::read_run_config(&dir).unwrap();
+    assert_eq!(delivered.seed, record.seeds[chosen]);
     assert_eq!(
-        run::read_run_config(&dir).unwrap().seed,
-        record.seeds[chosen]
+        run::read_checkpoint(&dir).unwrap().unwrap().model_env_step,
+        None
+    );
+    let rows: Vec<EvalRow> =
+        serde_json::from_slice(&std::fs::read(dir.join(EVAL_FILE)).unwrap()).unwrap();
+    let episodes = delivered.train.eval_episodes;
+    assert_eq!(rows[0].episodes, episodes);
+    assert_eq!(
+        rows[0].score,
+        eval_score(&dir, false, episodes, delivered.seed + 1)
     );
     Model::load(&dir, &burn::tensor::Device::flex()).unwrap();
 
@@ -82,7 +146,7 @@ fn learners_train_as_they_would_alone_and_the_best_validated_is_delivered() {
     let alone = root.join("alone");
     let (ok, stderr) = train(&[
         "--seed",
-        "2",
+        "22",
         "--threads",
         "1",
         "--config",
@@ -100,8 +164,11 @@ fn learners_train_as_they_would_alone_and_the_best_validated_is_delivered() {
     assert!(ok, "{stderr}");
     assert_eq!(learners::read_learners(&dir).unwrap().unwrap(), record);
     std::fs::remove_file(dir.join(CONFIG_FILE)).unwrap();
-    let seeds_only = format!("seeds = {:?}\n", record.seeds);
-    std::fs::write(dir.join(LEARNERS_FILE), seeds_only).unwrap();
+    let started = format!(
+        "seeds = {:?}\nselection_episodes = 40\nselection_seed = {seed}\n",
+        record.seeds
+    );
+    std::fs::write(dir.join(LEARNERS_FILE), started).unwrap();
     let (ok, _, stderr) = resume();
     assert!(ok, "{stderr}");
     assert_eq!(learners::read_learners(&dir).unwrap().unwrap(), record);

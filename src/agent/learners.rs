@@ -1,12 +1,16 @@
-//! Independent learners trained side by side, the best-validated one delivered.
+//! Independent learners trained side by side, the best of their networks delivered.
 //!
 //! At a small budget what a DQN run ends with depends on its seed more than on any
 //! option tried (docs/learning: on 8m at 60k env steps one seed's greedy policy scores
 //! 0.38 and the next 0.65). Several seeds trained at once, each in a run directory and a
-//! process of its own (one per core costs the wall time of one run), and the one whose
-//! best validation is highest delivered: model selection across restarts, as a run's
-//! validation already selects across its own steps. The choice looks at validation
-//! episodes only, so the delivered model is scored on episodes it was not chosen on.
+//! process of its own (one per core costs the wall time of one run), then model
+//! selection across restarts. Each learner offers two candidates, its best-validated
+//! networks and its last, and every candidate is scored on the same fresh selection
+//! episodes, more of them than a validation has: a best validation is the highest of
+//! many noisy scores, so it overstates its networks (on 8m at 100k env steps the
+//! best-validated networks scored below the last in 4 of 6 learners over 1,000
+//! episodes). The episodes come from a stream of their own, so the delivered model is
+//! scored on episodes it was not chosen on.
 
 use std::ffi::OsString;
 use std::fs::File;
@@ -17,14 +21,29 @@ use std::time::Duration;
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 
-use super::evaluation::{Validation, first_best};
+use burn::tensor::Device;
+
+use super::evaluation::{Validation, evaluate_policy, first_best};
 use super::run::{
-    CONFIG_FILE, LEARNERS_FILE, LOCK_FILE, METRICS_FILE, PARTIAL_SUFFIX, VALIDATION_FILE,
-    write_atomic,
+    CHECKPOINT_FILE, CONFIG_FILE, EVAL_FILE, LAST_MODEL_FILE, LAST_TARGET_FILE, LEARNERS_FILE,
+    LOCK_FILE, METRICS_FILE, MODEL_FILE, Model, Networks, PARTIAL_SUFFIX, TARGET_FILE,
+    VALIDATION_FILE, read_checkpoint, read_run_config, write_atomic,
 };
+use crate::eval::{EvalRow, EvalSpec};
 use crate::files::{read_json, read_toml_if_present};
 use crate::process::{LogFile, Supervisor};
 use crate::progress::Progress;
+use crate::scenario::Scenario;
+
+/// Greedy episodes each candidate is scored on when a learners run is delivered, unless
+/// `train --selection-episodes` says otherwise: 1,000 put the binomial noise at 0.016,
+/// against 0.035 for the cpu preset's 200-episode validations.
+pub const SELECTION_EPISODES: u32 = 1000;
+
+/// The selection episodes' seed is this salt of the first learner's seed: a stream apart
+/// from every learner's validations (another salt) and final evaluation (seed + 1), and
+/// from the tables' (seed 0 by default).
+const SELECTION_SALT: u64 = 0x5E1E_C7ED_0C0D;
 
 /// What a learners run records in its directory ([`LEARNERS_FILE`]): written when it
 /// starts (the seeds) and again when it has delivered (the choice).
@@ -32,12 +51,61 @@ use crate::progress::Progress;
 pub struct LearnersRecord {
     /// Learner i's seed; its run directory is [`learner_dir`]`(dir, i)`.
     pub seeds: Vec<u64>,
+    /// Greedy episodes each candidate is scored on at delivery, and their seed
+    /// (`skirmish eval --seed` with it replays them; written at delivery in runs started
+    /// before there was a selection).
+    #[serde(default = "selection_episodes")]
+    pub selection_episodes: u32,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub selection_seed: Option<u64>,
     /// Each learner's best validation score, once delivered.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub best_validation: Vec<f64>,
     /// The delivered learner, whose run files the directory holds copies of.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub chosen: Option<usize>,
+    /// Which of the chosen learner's networks `model.bpk` holds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chosen_networks: Option<Networks>,
+    /// Learner i's candidates' scores on the selection episodes, once delivered.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub candidates: Vec<CandidateScores>,
+}
+
+fn selection_episodes() -> u32 {
+    SELECTION_EPISODES
+}
+
+fn selection_seed(seeds: &[u64]) -> u64 {
+    seeds.first().copied().unwrap_or(0) ^ SELECTION_SALT
+}
+
+/// A learner's two candidates, scored on the selection episodes (the mean over the
+/// run's scenarios).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CandidateScores {
+    /// Its best-validated networks (its `model.bpk`).
+    pub validated: f64,
+    /// Its last networks (its `last-model.bpk`).
+    pub last: f64,
+}
+
+/// The candidate to deliver: the highest-scoring, the first on ties (a learner's
+/// validated networks before its last, learner 0 before learner 1).
+pub fn best_candidate(scores: &[CandidateScores]) -> Option<(usize, Networks)> {
+    let flat = scores.iter().flat_map(|s| [s.validated, s.last]);
+    first_best(flat).map(|i| match i % 2 {
+        0 => (i / 2, Networks::Delivered),
+        _ => (i / 2, Networks::Last),
+    })
+}
+
+/// Where a learners run's candidates are scored: its training scenarios, with the
+/// threads and device of the command that delivers it.
+pub struct Scoring<'a> {
+    pub scenarios: &'a [Scenario],
+    pub threads: usize,
+    pub device: &'a Device,
 }
 
 /// Learner i of a run of `seed` trains with seed `seed * learners + i`: each learner is
@@ -73,21 +141,20 @@ fn write_learners(dir: &Path, record: &LearnersRecord) -> anyhow::Result<()> {
     )
 }
 
-/// Starts a learners run in `dir`, a directory [`super::run::new_run_dir`] gave.
-pub fn start_learners(dir: &Path, seeds: &[u64]) -> anyhow::Result<()> {
+/// Starts a learners run in `dir`, a directory [`super::run::new_run_dir`] gave, its
+/// candidates to be scored on `selection_episodes` each.
+pub fn start_learners(dir: &Path, seeds: &[u64], selection_episodes: u32) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let record = LearnersRecord {
         seeds: seeds.to_vec(),
+        selection_episodes,
+        selection_seed: Some(selection_seed(seeds)),
         best_validation: Vec::new(),
         chosen: None,
+        chosen_networks: None,
+        candidates: Vec::new(),
     };
     write_learners(dir, &record)
-}
-
-/// The learner to deliver: the one whose best validation is highest, the first on ties
-/// (the rule a run's validation uses across its own steps).
-pub fn best_learner(scores: &[f64]) -> Option<usize> {
-    first_best(scores.iter().copied())
 }
 
 /// A finished learner's best validation score.
@@ -105,23 +172,123 @@ fn best_validation(dir: &Path) -> anyhow::Result<f64> {
     Ok(validations[best].score)
 }
 
-/// Chooses the learner of the run in `dir` whose best validation is highest and copies
-/// its run files (model, target, configuration, checkpoint info, metrics, validations,
-/// evaluation) into `dir`, which is then a run directory that `eval`, `watch` and
-/// `experiment` read as any other. `config.toml` is copied last and the record after
-/// it, so an interrupted delivery leaves no half a run, and delivering again (as
-/// `train --resume` does) gives the same files.
-pub fn deliver_best_learner(dir: &Path) -> anyhow::Result<LearnersRecord> {
+/// The greedy score table rows of a learner's `which` networks on `scenarios`.
+fn candidate_rows(
+    learner: &Path,
+    which: Networks,
+    scoring: &Scoring,
+    spec: EvalSpec,
+) -> anyhow::Result<Vec<EvalRow>> {
+    let model = Model::load_networks(learner, which, scoring.device)?;
+    scoring
+        .scenarios
+        .iter()
+        .map(|scenario| {
+            let adapted = model.adapt(scenario);
+            evaluate_policy(&model.policy(&adapted), &adapted, "trained", spec, 0.0)
+        })
+        .collect()
+}
+
+fn mean_score(rows: &[EvalRow]) -> f64 {
+    rows.iter().map(|r| r.score).sum::<f64>() / rows.len() as f64
+}
+
+/// Scores every learner's candidates on the selection episodes, delivers the best (see
+/// [`best_candidate`]) and copies its learner's run files (model, target, configuration,
+/// checkpoint info, metrics, validations, evaluation) into `dir`, which is then a run
+/// directory that `eval`, `watch` and `experiment` read as any other. When the last
+/// networks are chosen they become `model.bpk` and `target.bpk`, the checkpoint info
+/// says so, and `eval.json` is their own final evaluation (the learner's episodes).
+/// `config.toml` is copied last and the record after it, so an interrupted delivery
+/// leaves no half a run, and delivering again (as `train --resume` does) gives the same
+/// files.
+pub fn deliver_best_learner(dir: &Path, scoring: &Scoring) -> anyhow::Result<LearnersRecord> {
     let mut record =
         read_learners(dir)?.with_context(|| format!("{} holds no learners run", dir.display()))?;
-    let scores = (0..record.seeds.len())
-        .map(|i| best_validation(&learner_dir(dir, i)))
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    let chosen = best_learner(&scores).context("a learners run has at least one learner")?;
+    let seed = *record
+        .selection_seed
+        .get_or_insert_with(|| selection_seed(&record.seeds));
+    let spec = EvalSpec {
+        episodes: record.selection_episodes,
+        seed,
+        threads: scoring.threads,
+    };
+    let mut best_validations = Vec::new();
+    let mut scores = Vec::new();
+    for i in 0..record.seeds.len() {
+        let learner = learner_dir(dir, i);
+        best_validations.push(best_validation(&learner)?);
+        let score = |which| candidate_rows(&learner, which, scoring, spec).map(|r| mean_score(&r));
+        scores.push(CandidateScores {
+            validated: score(Networks::Delivered)?,
+            last: score(Networks::Last)?,
+        });
+    }
+    let (chosen, networks) =
+        best_candidate(&scores).context("a learners run has at least one learner")?;
     let from = learner_dir(dir, chosen);
+    let mut copies = delivered_copies(&from, networks, scoring)?;
+    copies.push((CONFIG_FILE.to_string(), read_file(&from.join(CONFIG_FILE))?));
+    for (name, bytes) in &copies {
+        write_atomic(&dir.join(name), bytes)?;
+    }
+    record.best_validation = best_validations;
+    record.candidates = scores;
+    record.chosen = Some(chosen);
+    record.chosen_networks = Some(networks);
+    write_learners(dir, &record)?;
+    Ok(record)
+}
+
+fn read_file(path: &Path) -> anyhow::Result<Vec<u8>> {
+    std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))
+}
+
+/// The run files a delivery of learner `from`'s `networks` writes, by name, apart from
+/// its configuration: its own files, with the last networks in the model's place when
+/// they are delivered.
+fn delivered_copies(
+    from: &Path,
+    networks: Networks,
+    scoring: &Scoring,
+) -> anyhow::Result<Vec<(String, Vec<u8>)>> {
+    let mut copies = Vec::new();
+    for name in learner_files(from)? {
+        let source = match (networks, name.as_str()) {
+            (Networks::Last, MODEL_FILE) => LAST_MODEL_FILE,
+            (Networks::Last, TARGET_FILE) => LAST_TARGET_FILE,
+            _ => &name,
+        };
+        copies.push((name.clone(), read_file(&from.join(source))?));
+    }
+    if networks == Networks::Last {
+        let mut info = read_checkpoint(from)?
+            .with_context(|| format!("{}: no checkpoint record", from.display()))?;
+        info.model_env_step = None;
+        let run = read_run_config(from)?;
+        let final_evaluation = EvalSpec {
+            episodes: run.train.eval_episodes,
+            seed: run.seed.wrapping_add(1),
+            threads: scoring.threads,
+        };
+        let rows = candidate_rows(from, Networks::Last, scoring, final_evaluation)?;
+        for (name, bytes) in [
+            (CHECKPOINT_FILE, toml::to_string(&info)?.into_bytes()),
+            (EVAL_FILE, serde_json::to_string_pretty(&rows)?.into_bytes()),
+        ] {
+            copies.retain(|(n, _)| n != name);
+            copies.push((name.to_string(), bytes));
+        }
+    }
+    Ok(copies)
+}
+
+/// A learner's run files but its configuration, lock and half-written files, sorted.
+fn learner_files(from: &Path) -> anyhow::Result<Vec<String>> {
     let mut files = Vec::new();
     for entry in
-        std::fs::read_dir(&from).with_context(|| format!("cannot read {}", from.display()))?
+        std::fs::read_dir(from).with_context(|| format!("cannot read {}", from.display()))?
     {
         let entry = entry?;
         let name = entry.file_name().to_string_lossy().into_owned();
@@ -131,16 +298,7 @@ pub fn deliver_best_learner(dir: &Path) -> anyhow::Result<LearnersRecord> {
         }
     }
     files.sort();
-    files.push(CONFIG_FILE.to_string());
-    for name in &files {
-        let bytes = std::fs::read(from.join(name))
-            .with_context(|| format!("cannot read {}", from.join(name).display()))?;
-        write_atomic(&dir.join(name), &bytes)?;
-    }
-    record.best_validation = scores;
-    record.chosen = Some(chosen);
-    write_learners(dir, &record)?;
-    Ok(record)
+    Ok(files)
 }
 
 /// Runs this program once per argument list, all at once, learner i logging to
@@ -224,11 +382,28 @@ mod tests {
     }
 
     #[test]
-    fn the_best_learner_is_the_first_of_the_highest() {
-        assert_eq!(best_learner(&[]), None);
-        assert_eq!(best_learner(&[0.4]), Some(0));
-        assert_eq!(best_learner(&[0.4, 0.6, 0.5]), Some(1));
-        assert_eq!(best_learner(&[0.6, 0.6]), Some(0));
-        assert_eq!(best_learner(&[0.2, 0.7, 0.7]), Some(1));
+    fn the_best_candidate_is_the_first_of_the_highest() {
+        let scores = |pairs: &[(f64, f64)]| -> Vec<CandidateScores> {
+            pairs
+                .iter()
+                .map(|&(validated, last)| CandidateScores { validated, last })
+                .collect()
+        };
+        let (validated, last) = (Networks::Delivered, Networks::Last);
+        assert_eq!(best_candidate(&[]), None);
+        assert_eq!(best_candidate(&scores(&[(0.4, 0.3)])), Some((0, validated)));
+        assert_eq!(best_candidate(&scores(&[(0.4, 0.5)])), Some((0, last)));
+        assert_eq!(
+            best_candidate(&scores(&[(0.4, 0.6), (0.5, 0.2)])),
+            Some((0, last))
+        );
+        assert_eq!(
+            best_candidate(&scores(&[(0.6, 0.6), (0.6, 0.6)])),
+            Some((0, validated))
+        );
+        assert_eq!(
+            best_candidate(&scores(&[(0.2, 0.1), (0.3, 0.7)])),
+            Some((1, last))
+        );
     }
 }

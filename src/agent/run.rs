@@ -194,7 +194,8 @@ pub struct Model {
 }
 
 /// Which of a run's networks to load.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Networks {
     /// What the run delivers (`model.bpk`): the best-validated networks, else the last.
     #[default]

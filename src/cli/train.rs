@@ -5,10 +5,12 @@ use std::time::Instant;
 use anyhow::Context as _;
 use clap::{Args, Parser as _};
 use skirmish::agent::learners::{
-    LearnersRecord, deliver_best_learner, learner_dir, learner_seeds, read_learners, run_learners,
-    start_learners,
+    LearnersRecord, SELECTION_EPISODES, Scoring, deliver_best_learner, learner_dir, learner_seeds,
+    read_learners, run_learners, start_learners,
 };
-use skirmish::agent::run::{EVAL_FILE, RunConfig, lock_run_dir, new_run_dir, read_run_config};
+use skirmish::agent::run::{
+    EVAL_FILE, Networks, RunConfig, lock_run_dir, new_run_dir, read_run_config,
+};
 use skirmish::agent::{DeviceChoice, Resumed, TrainConfig, TrainOptions, Trainer, device};
 use skirmish::eval::{EvalRow, markdown};
 use skirmish::files::read_json;
@@ -16,8 +18,8 @@ use skirmish::scenario::Scenario;
 
 use super::{Context, at_least_one, progress_bar, threads};
 
-/// What `cargo run --release` trains: about 4 minutes on the 2-core machine.
-const DEFAULT_STEPS: u64 = 60_000;
+/// What `cargo run --release` trains: about 7 minutes on the 2-core machine.
+const DEFAULT_STEPS: u64 = 100_000;
 
 /// `cargo run --release` trains this many learners side by side: one per core of the
 /// 2-core machine it is sized for, in the wall time of one.
@@ -59,10 +61,14 @@ pub struct TrainArgs {
     #[arg(long, value_parser = at_least_one())]
     threads: Option<usize>,
     /// Independent learners, trained side by side with seeds seed*N .. seed*N+N-1, each
-    /// in a process and run directory of its own (RUN_DIR/learner-<i>); the one whose
-    /// best validation is highest is delivered into RUN_DIR. Needs validation on.
+    /// in a process and run directory of its own (RUN_DIR/learner-<i>); then each
+    /// learner's best-validated and last networks are scored on fresh greedy episodes and
+    /// the best is delivered into RUN_DIR. Needs validation on.
     #[arg(long, default_value_t = 1, value_parser = at_least_one())]
     learners: usize,
+    /// With --learners: the greedy episodes each learner's networks are scored on.
+    #[arg(long, default_value_t = SELECTION_EPISODES, value_parser = clap::value_parser!(u32).range(1..), conflicts_with = "resume")]
+    selection_episodes: u32,
 }
 
 impl TrainArgs {
@@ -155,7 +161,7 @@ fn resume(dir: &Path, args: &TrainArgs, context: &Context) -> anyhow::Result<()>
 
 /// `train --learners N`: N runs of their own seeds, each this program in a process of its
 /// own (one training per process keeps each run the same as when trained alone), then
-/// the best-validated one delivered.
+/// the best of their networks on the selection episodes delivered.
 fn train_learners(args: &TrainArgs, context: &Context) -> anyhow::Result<()> {
     let (run, _) = requested_run(args, context)?;
     anyhow::ensure!(
@@ -170,7 +176,7 @@ fn train_learners(args: &TrainArgs, context: &Context) -> anyhow::Result<()> {
     }
     let seeds = learner_seeds(run.seed, args.learners)?;
     let out = new_run_dir(args.out.as_deref(), &run.scenarios, &run.preset, run.seed)?;
-    start_learners(&out, &seeds)?;
+    start_learners(&out, &seeds, args.selection_episodes)?;
     let _lock = lock_run_dir(&out)?;
     let threads = learner_threads(args, seeds.len());
     let commands: Vec<Vec<OsString>> = seeds
@@ -210,7 +216,7 @@ fn train_learners(args: &TrainArgs, context: &Context) -> anyhow::Result<()> {
         &commands,
         &progress_bar(run.steps * seeds.len() as u64, "env steps"),
     )?;
-    report_learners(&out, &run.scenarios, start)
+    report_learners(&out, &run.scenarios, args, context, start)
 }
 
 /// `train --resume DIR` of a learners run: each learner resumed (a finished one does
@@ -243,7 +249,7 @@ fn resume_learners(
     }
     let start = Instant::now();
     run_learners(dir, &commands, &progress_bar(steps, "env steps"))?;
-    report_learners(dir, &scenarios, start)
+    report_learners(dir, &scenarios, args, context, start)
 }
 
 /// Each learner's share of `--threads` (the environments' worker threads; burn's CPU
@@ -263,22 +269,44 @@ fn learner_command(context: &Context, device: DeviceChoice, threads: usize) -> V
     command
 }
 
-/// The learners' validations, the delivered one, and its evaluation.
-fn report_learners(dir: &Path, scenarios: &[String], start: Instant) -> anyhow::Result<()> {
-    let record = deliver_best_learner(dir)?;
+/// The delivery: every learner's candidates scored, the best delivered, and its
+/// evaluation.
+fn report_learners(
+    dir: &Path,
+    scenarios: &[String],
+    args: &TrainArgs,
+    context: &Context,
+    start: Instant,
+) -> anyhow::Result<()> {
+    let trained = start.elapsed().as_secs_f64();
+    let (device, _) = device::select(args.device)?;
+    let loaded = context.scenarios(scenarios)?;
+    let scoring = Scoring {
+        scenarios: &loaded,
+        threads: threads(args.threads),
+        device: &device,
+    };
+    let record = deliver_best_learner(dir, &scoring)?;
     let chosen = record.chosen.expect("delivered");
+    let networks = match record.chosen_networks {
+        Some(Networks::Last) => "last",
+        _ => "best-validated",
+    };
     eprintln!(
-        "{} learners in {:.0} s; best validations: {}; delivered learner {chosen} (seed {})",
+        "{} learners in {trained:.0} s; scores on {} selection episodes (best-validated / \
+         last networks): {}; delivered learner {chosen}'s {networks} networks (seed {}); \
+         the selection took {:.0} s",
         record.seeds.len(),
-        start.elapsed().as_secs_f64(),
+        record.selection_episodes,
         record
-            .best_validation
+            .candidates
             .iter()
             .zip(&record.seeds)
-            .map(|(score, seed)| format!("{score:.3} (seed {seed})"))
+            .map(|(s, seed)| format!("{:.3} / {:.3} (seed {seed})", s.validated, s.last))
             .collect::<Vec<_>>()
             .join(", "),
-        record.seeds[chosen]
+        record.seeds[chosen],
+        start.elapsed().as_secs_f64() - trained,
     );
     let rows: Vec<EvalRow> = read_json(&dir.join(EVAL_FILE))?;
     print!("{}", markdown(&rows));

@@ -82,8 +82,8 @@ impl TrainConfig {
 
     /// The same design shrunk to train at 100+ env steps/s on a 2-core CPU (burn Flex):
     /// a 12x12 screen, a quarter of the filters, one parallel block, batch 32, and a
-    /// schedule for runs of 50k-300k steps. The learner's options stay off: at the
-    /// default run's 60k steps, all of them together did no better than the reference
+    /// schedule for runs of 50k-300k steps. The learner's options stay off: at 60k steps
+    /// (then the default run's), all of them together did no better than the reference
     /// behaviour over 4m and 8m (docs/learning). Validated every 5,000 env steps: the
     /// greedy policy's score swings from one validation to the next, and a run delivers
     /// its best instead of wherever the swing left it.
