@@ -455,22 +455,15 @@ impl ScenarioFile {
                 )
             })
         };
+        let check = Check {
+            source,
+            prefix: format!("{side}."),
+        };
         let mut unit = unit_named(&army.unit, &format!("{side}.unit"))?;
         let mut then = Vec::with_capacity(army.then.len());
         for group in &army.then {
-            let field = format!("{side}.then");
-            let n = *group.count.get_ref();
-            let n = u32::try_from(n)
-                .ok()
-                .filter(|n| (1..=1000).contains(n))
-                .ok_or_else(|| {
-                    source.error(
-                        group.count.span(),
-                        &format!("{field}.count"),
-                        format!("{n} is not allowed: must be between 1 and 1000"),
-                    )
-                })?;
-            then.push((unit_named(&group.unit, &format!("{field}.unit"))?, n));
+            let n = check.count(&group.count, "then.count", 1..=1000)?;
+            then.push((unit_named(&group.unit, &format!("{side}.then.unit"))?, n));
         }
         let count_field = format!("{side}.count");
         let bad_count = |message: String| source.error(army.count.span(), &count_field, message);
@@ -496,13 +489,7 @@ impl ScenarioFile {
             ));
         }
         let hp = match &army.hp {
-            Some(hp) => Some(
-                Check {
-                    source,
-                    prefix: String::new(),
-                }
-                .positive(hp, &format!("{side}.hp"))?,
-            ),
+            Some(hp) => Some(check.positive(hp, "hp")?),
             None => None,
         };
         for unit in std::iter::once(&mut unit).chain(then.iter_mut().map(|(u, _)| u)) {
@@ -510,7 +497,13 @@ impl ScenarioFile {
             unit.passive = army.passive;
         }
         let army = Army { unit, count, then };
-        // The fit is checked for every unit of the army at its largest unit's size.
+        self.check_fit(&army, spawn, map).map_err(bad_count)?;
+        Ok(army)
+    }
+
+    /// Whether `army` fits the map as `spawn` places it, checked for every unit at its
+    /// largest unit's size; the reason if not.
+    fn check_fit(&self, army: &Army, spawn: &SpawnConfig, map: Vec2) -> Result<(), String> {
         let unit = army
             .unit_types()
             .max_by(|a, b| a.radius.total_cmp(&b.radius))
@@ -524,14 +517,14 @@ impl ScenarioFile {
             let pitch = 2.0 * unit.radius;
             let lattice = (map_width / pitch).floor() * (map_height / pitch).floor();
             if count.max() as f32 > lattice / 2.0 {
-                return Err(bad_count(format!(
+                return Err(format!(
                     "{} {}s cannot fit: a {map_width} x {map_height} map has room for {} \
                      units of radius {} per side",
                     count.max(),
                     unit.name,
                     (lattice / 2.0) as u32,
                     unit.radius
-                )));
+                ));
             }
         } else {
             // Each army must fit in its half of the map, clear of the edges and of the
@@ -540,7 +533,7 @@ impl ScenarioFile {
             let need = 2.0 * spawn::shape_extent(&dense, unit.radius);
             let room = 2.0 * spawn::half_room_of(map_width, map_height, spawn);
             if need.x > room.x || need.y > room.y {
-                return Err(bad_count(format!(
+                return Err(format!(
                     "{} {}s cannot fit: the densest cluster needs {:.1} x {:.1} world units but each side has \
                      {:.1} x {:.1} (map {map_width} x {map_height}, separation {}, edge margin {})",
                     count.max(),
@@ -551,10 +544,10 @@ impl ScenarioFile {
                     room.y,
                     spawn.separation,
                     spawn.edge_margin
-                )));
+                ));
             }
         }
-        Ok(army)
+        Ok(())
     }
 
     /// The `[opening]` table: where the enemy attack-moves at spawn.

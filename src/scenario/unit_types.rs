@@ -310,6 +310,29 @@ impl Check<'_, '_> {
     pub fn non_negative(&self, v: &Spanned<f32>, field: &str) -> Result<f32, AssetError> {
         self.value(v, field, |x| x >= 0.0, "at least 0")
     }
+    /// A whole number within `range`.
+    pub fn count(
+        &self,
+        v: &Spanned<i64>,
+        field: &str,
+        range: std::ops::RangeInclusive<u32>,
+    ) -> Result<u32, AssetError> {
+        let x = *v.get_ref();
+        u32::try_from(x)
+            .ok()
+            .filter(|n| range.contains(n))
+            .ok_or_else(|| {
+                self.source.error(
+                    v.span(),
+                    &format!("{}{field}", self.prefix),
+                    format!(
+                        "{x} is not allowed: must be between {} and {}",
+                        range.start(),
+                        range.end()
+                    ),
+                )
+            })
+    }
     pub fn optional_non_negative(
         &self,
         v: &Option<Spanned<f32>>,
@@ -331,97 +354,14 @@ impl UnitEntry {
             source,
             prefix: String::new(),
         };
-        let hp = check.positive(&self.hp, "hp")?;
-        let shields = check.optional_non_negative(&self.shields, "shields", 0.0)?;
-        let weapon_check = Check {
-            source,
-            prefix: "weapon.".into(),
-        };
-        let weapon = WeaponStats {
-            damage: weapon_check.positive(&self.weapon.damage, "damage")?,
-            bonus: match &self.weapon.bonus {
-                Some(b) => Some((
-                    b.attribute,
-                    weapon_check.non_negative(&b.damage, "bonus.damage")?,
-                )),
-                None => None,
-            },
-            cooldown_s: weapon_check.positive(&self.weapon.cooldown_s, "cooldown_s")?,
-            range: weapon_check.positive(&self.weapon.range, "range")?,
-            damage_point_game_s: weapon_check.optional_non_negative(
-                &self.weapon.damage_point_game_s,
-                "damage_point_game_s",
-                0.0,
-            )?,
-            backswing_game_s: weapon_check.optional_non_negative(
-                &self.weapon.backswing_game_s,
-                "backswing_game_s",
-                0.0,
-            )?,
-            instant_hit: self.weapon.instant_hit,
-            follow_up: match &self.weapon.follow_up {
-                Some(f) => Some(FollowUp {
-                    hits: u32::try_from(*f.hits.get_ref())
-                        .ok()
-                        .filter(|n| (1..=16).contains(n))
-                        .ok_or_else(|| {
-                            source.error(
-                                f.hits.span(),
-                                "weapon.follow_up.hits",
-                                format!(
-                                    "{} is not allowed: must be between 1 and 16",
-                                    f.hits.get_ref()
-                                ),
-                            )
-                        })?,
-                    interval_game_s: weapon_check
-                        .positive(&f.interval_game_s, "follow_up.interval_game_s")?,
-                    reach: weapon_check.positive(&f.reach, "follow_up.reach")?,
-                }),
-                None => None,
-            },
-        };
-        // The damage must land before the weapon is ready again (one attack at a time).
-        if let Some(point) = &self.weapon.damage_point_game_s
-            && weapon.damage_point_loops() as f32 >= weapon.cooldown_loops()
-        {
-            return Err(source.error(
-                point.span(),
-                "weapon.damage_point_game_s",
-                format!(
-                    "{} is not allowed: the damage point ({} game loops) must be shorter than the \
-                     cooldown ({:.1} game loops)",
-                    weapon.damage_point_game_s,
-                    weapon.damage_point_loops(),
-                    weapon.cooldown_loops()
-                ),
-            ));
-        }
-        // Likewise its last hit (one effect at a time).
-        if let (Some(f), Some(entry)) = (weapon.follow_up, &self.weapon.follow_up)
-            && (weapon.damage_point_loops() + f.hits * f.interval_loops()) as f32
-                >= weapon.cooldown_loops()
-        {
-            return Err(source.error(
-                entry.interval_game_s.span(),
-                "weapon.follow_up.interval_game_s",
-                format!(
-                    "{} is not allowed: the last hit ({} game loops after the start) must come \
-                     before the cooldown ends ({:.1} game loops)",
-                    f.interval_game_s,
-                    weapon.damage_point_loops() + f.hits * f.interval_loops(),
-                    weapon.cooldown_loops()
-                ),
-            ));
-        }
         Ok(UnitType {
             name,
             sc2_id: *self.sc2_id.get_ref(),
-            hp,
-            shields,
+            hp: check.positive(&self.hp, "hp")?,
+            shields: check.optional_non_negative(&self.shields, "shields", 0.0)?,
+            weapon: self.weapon.check(source)?,
             armour: check.optional_non_negative(&self.armour, "armour", 0.0)?,
             attributes: Attributes::of(&self.attributes),
-            weapon,
             radius: check.positive(&self.radius, "radius")?,
             speed: check.positive(&self.speed, "speed")?,
             min_scan_range: check.optional_non_negative(
@@ -430,19 +370,11 @@ impl UnitEntry {
                 0.0,
             )?,
             help_radius: check.non_negative(&self.help_radius, "help_radius")?,
-            help_interval_loops: {
-                let loops = *self.help_interval_loops.get_ref();
-                u32::try_from(loops)
-                    .ok()
-                    .filter(|l| (1..=100_000).contains(l))
-                    .ok_or_else(|| {
-                        source.error(
-                            self.help_interval_loops.span(),
-                            "help_interval_loops",
-                            format!("{loops} is not allowed: must be between 1 and 100000"),
-                        )
-                    })?
-            },
+            help_interval_loops: check.count(
+                &self.help_interval_loops,
+                "help_interval_loops",
+                1..=100_000,
+            )?,
             leash: check.positive(&self.leash, "leash")?,
             health_regen_per_s: check.optional_non_negative(
                 &self.health_regen_per_s,
@@ -461,5 +393,77 @@ impl UnitEntry {
             )?,
             passive: false,
         })
+    }
+}
+
+impl WeaponEntry {
+    fn check(&self, source: &Source) -> Result<WeaponStats, AssetError> {
+        let check = Check {
+            source,
+            prefix: "weapon.".into(),
+        };
+        let weapon = WeaponStats {
+            damage: check.positive(&self.damage, "damage")?,
+            bonus: match &self.bonus {
+                Some(b) => Some((b.attribute, check.non_negative(&b.damage, "bonus.damage")?)),
+                None => None,
+            },
+            cooldown_s: check.positive(&self.cooldown_s, "cooldown_s")?,
+            range: check.positive(&self.range, "range")?,
+            damage_point_game_s: check.optional_non_negative(
+                &self.damage_point_game_s,
+                "damage_point_game_s",
+                0.0,
+            )?,
+            backswing_game_s: check.optional_non_negative(
+                &self.backswing_game_s,
+                "backswing_game_s",
+                0.0,
+            )?,
+            instant_hit: self.instant_hit,
+            follow_up: match &self.follow_up {
+                Some(f) => Some(FollowUp {
+                    hits: check.count(&f.hits, "follow_up.hits", 1..=16)?,
+                    interval_game_s: check
+                        .positive(&f.interval_game_s, "follow_up.interval_game_s")?,
+                    reach: check.positive(&f.reach, "follow_up.reach")?,
+                }),
+                None => None,
+            },
+        };
+        // The damage must land before the weapon is ready again (one attack at a time).
+        if let Some(point) = &self.damage_point_game_s
+            && weapon.damage_point_loops() as f32 >= weapon.cooldown_loops()
+        {
+            return Err(source.error(
+                point.span(),
+                "weapon.damage_point_game_s",
+                format!(
+                    "{} is not allowed: the damage point ({} game loops) must be shorter than the \
+                     cooldown ({:.1} game loops)",
+                    weapon.damage_point_game_s,
+                    weapon.damage_point_loops(),
+                    weapon.cooldown_loops()
+                ),
+            ));
+        }
+        // Likewise its last hit (one effect at a time).
+        if let (Some(f), Some(entry)) = (weapon.follow_up, &self.follow_up)
+            && (weapon.damage_point_loops() + f.hits * f.interval_loops()) as f32
+                >= weapon.cooldown_loops()
+        {
+            return Err(source.error(
+                entry.interval_game_s.span(),
+                "weapon.follow_up.interval_game_s",
+                format!(
+                    "{} is not allowed: the last hit ({} game loops after the start) must come \
+                     before the cooldown ends ({:.1} game loops)",
+                    f.interval_game_s,
+                    weapon.damage_point_loops() + f.hits * f.interval_loops(),
+                    weapon.cooldown_loops()
+                ),
+            ));
+        }
+        Ok(weapon)
     }
 }

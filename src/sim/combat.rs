@@ -141,45 +141,7 @@ fn fire_weapons(
     let mechanics = scenario.0.mechanics;
     let now = episode.game_loop;
     let mut logs = (hits.as_mut(), damage.as_mut());
-    events.clear();
-    for (attacker, transform, radius, weapon, target, mut cooldown, swing, _, follow_up) in
-        &mut attackers
-    {
-        if cooldown.0 > 0.0 {
-            cooldown.0 -= 1.0;
-        }
-        // Validation keeps the last later hit before the cooldown ends, so before the next
-        // attack can start.
-        if let Some((victim, due, _)) = follow_up.0
-            && due <= now
-        {
-            events.push(WeaponEvent::FollowUp { attacker, victim });
-        }
-        if let Some((victim, due)) = swing.0 {
-            // One attack at a time: the damage point is shorter than the cooldown.
-            if due <= now {
-                events.push(WeaponEvent::Strike { attacker, victim });
-            }
-            continue;
-        }
-        let Some(victim) = target.0 else { continue };
-        if cooldown.0 > 0.0 {
-            continue;
-        }
-        let Ok((_, _, t, r, ..)) = victims.get(victim) else {
-            continue;
-        };
-        if edge_distance(
-            transform.translation.truncate(),
-            radius.0,
-            t.translation.truncate(),
-            r.0,
-        ) > weapon.range
-        {
-            continue;
-        }
-        events.push(WeaponEvent::Start { attacker, victim });
-    }
+    collect_weapon_events(&mut attackers, &victims, now, &mut events);
     if mechanics.loop_order {
         events.shuffle(&mut rng.0);
     }
@@ -275,6 +237,56 @@ fn fire_weapons(
     }
     for missile in in_flight.drain(..) {
         land(&mut victims, &mut logs, now, missile);
+    }
+}
+
+/// Each weapon's event of this loop, in query order: cooldowns tick down, a hit of a
+/// follow-up comes due, a swing reaches its damage point, or a ready weapon with its
+/// target in range starts an attack.
+fn collect_weapon_events(
+    attackers: &mut Query<AttackerQuery>,
+    victims: &Query<VictimQuery>,
+    now: u32,
+    events: &mut Vec<WeaponEvent>,
+) {
+    events.clear();
+    for (attacker, transform, radius, weapon, target, mut cooldown, swing, _, follow_up) in
+        attackers.iter_mut()
+    {
+        if cooldown.0 > 0.0 {
+            cooldown.0 -= 1.0;
+        }
+        // Validation keeps the last later hit before the cooldown ends, so before the next
+        // attack can start.
+        if let Some((victim, due, _)) = follow_up.0
+            && due <= now
+        {
+            events.push(WeaponEvent::FollowUp { attacker, victim });
+        }
+        if let Some((victim, due)) = swing.0 {
+            // One attack at a time: the damage point is shorter than the cooldown.
+            if due <= now {
+                events.push(WeaponEvent::Strike { attacker, victim });
+            }
+            continue;
+        }
+        let Some(victim) = target.0 else { continue };
+        if cooldown.0 > 0.0 {
+            continue;
+        }
+        let Ok((_, _, t, r, ..)) = victims.get(victim) else {
+            continue;
+        };
+        if edge_distance(
+            transform.translation.truncate(),
+            radius.0,
+            t.translation.truncate(),
+            r.0,
+        ) > weapon.range
+        {
+            continue;
+        }
+        events.push(WeaponEvent::Start { attacker, victim });
     }
 }
 
