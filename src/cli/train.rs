@@ -18,7 +18,7 @@ use skirmish::scenario::Scenario;
 
 use super::{Context, at_least_one, progress_bar, threads};
 
-/// What `cargo run --release` trains: about 7 minutes on the 2-core machine.
+/// What `cargo run --release` trains: about 8 minutes on the 2-core machine.
 const DEFAULT_STEPS: u64 = 100_000;
 
 /// `cargo run --release` trains this many learners side by side: one per core of the
