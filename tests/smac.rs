@@ -4,7 +4,9 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
-use skirmish::smac::{SMAC_MAPS, SmacActionError, SmacEnv, SmacMap, SmacOptions, SmacStep};
+use skirmish::smac::{
+    SMAC_MAPS, SmacActionError, SmacEnv, SmacMap, SmacOptions, SmacStats, SmacStep,
+};
 
 fn env(map: &str, seed: u64) -> SmacEnv {
     let mut env = SmacEnv::new(SmacMap::named(map).unwrap(), seed, SmacOptions::default());
@@ -152,14 +154,17 @@ fn bad_actions_are_rejected_naming_agent_and_action_and_change_nothing() {
     assert_eq!(env.episode_steps(), 0);
 }
 
+/// Every living agent stops (the dead no-op, as SMAC requires).
+fn stop(env: &SmacEnv) -> Vec<usize> {
+    (0..env.n_agents())
+        .map(|a| if env.avail_agent_actions(a)[0] { 0 } else { 1 })
+        .collect()
+}
+
 #[test]
 fn agents_that_only_stop_lose_and_earn_nothing() {
     let mut env = env("3m", 3);
-    let (total, last) = play(&mut env, &mut |env| {
-        (0..3)
-            .map(|a| if env.avail_agent_actions(a)[0] { 0 } else { 1 })
-            .collect()
-    });
+    let (total, last) = play(&mut env, &mut stop);
     // Passive agents never fire: the enemy kills them all, and the positive-only reward
     // counts nothing.
     assert_eq!(
@@ -214,6 +219,16 @@ fn focus_fire_kills_and_a_won_battle_pays_the_full_scaled_reward() {
     assert!(last.battle_won && last.dead_enemies == 3);
     assert!((total - 20.0).abs() < 1e-3, "{total}");
     assert_eq!((env.stats().battles_won, env.stats().win_rate()), (1, 1.0));
+    // Beside the passive agents' lost battle, the envs' statistics sum as one env's.
+    let mut passive =
+        SmacEnv::with_scenario(map, scenario.clone(), 0, SmacOptions::default()).unwrap();
+    passive.reset();
+    play(&mut passive, &mut stop);
+    let both: SmacStats = [env.stats(), passive.stats()].into_iter().sum();
+    assert_eq!(
+        (both.battles_won, both.battles_game, both.win_rate()),
+        (1, 2, 0.5)
+    );
     // A scenario with other armies is not this map.
     let mut other = scenario;
     other.player.count = skirmish::scenario::Count::Fixed(4);
@@ -221,6 +236,24 @@ fn focus_fire_kills_and_a_won_battle_pays_the_full_scaled_reward() {
         .err()
         .unwrap();
     assert!(error.contains("3 agents and 3 enemies"), "{error}");
+}
+
+#[test]
+fn options_that_cannot_be_played_are_rejected_naming_the_option() {
+    assert_eq!(SmacOptions::default().check(), Ok(()));
+    let with = |change: fn(&mut SmacOptions)| {
+        let mut options = SmacOptions::default();
+        change(&mut options);
+        options.check().unwrap_err()
+    };
+    for (error, option) in [
+        (with(|o| o.step_mul = 0), "step_mul 0"),
+        (with(|o| o.step_mul = 10_001), "step_mul 10001"),
+        (with(|o| o.move_amount = 0.0), "move_amount 0"),
+        (with(|o| o.move_amount = f32::NAN), "move_amount NaN"),
+    ] {
+        assert!(error.starts_with(option), "{error}");
+    }
 }
 
 #[test]

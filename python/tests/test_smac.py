@@ -65,6 +65,8 @@ def test_bad_actions_and_unsupported_options_are_refused_with_a_message():
         StarCraft2Env(map_name="corridor")
     with pytest.raises(ValueError, match="obs_pathing_grid"):
         StarCraft2Env(map_name="3m", obs_pathing_grid=True)
+    with pytest.raises(ValueError, match="step_mul 0 is out of range"):
+        StarCraft2Env(map_name="3m", step_mul=0)
 
 
 def test_the_same_seed_plays_the_same_episode():
@@ -111,7 +113,9 @@ def test_vec_env_steps_many_maps_in_rust_and_restarts_ended_episodes():
         actions = np.array([[rng.choice(np.nonzero(a)[0]) for a in env] for env in avail])
         rewards, terminated, won, obs, state, avail = vec.step(actions)
         ended += int(terminated.sum())
-    assert ended >= 4 and vec.get_stats()["battles_game"] == ended
+    stats = vec.get_stats()
+    assert ended >= 4 and stats["battles_game"] == ended
+    assert stats.keys() == StarCraft2Env(map_name="3m").get_stats().keys()
     # The same seeds on one thread play the same.
     one = VecEnv("3m", num_envs=4, seed=2, threads=1)
     np.testing.assert_array_equal(one.reset()[1], VecEnv("3m", num_envs=4, seed=2, threads=2).reset()[1])

@@ -34,7 +34,7 @@ pub fn validate_policy(
     let rows = greedy_rows(policy, options, episodes, options.seed ^ VALIDATION_SALT)?;
     Ok(Validation {
         env_step,
-        score: rows.iter().map(|r| r.score).sum::<f64>() / rows.len() as f64,
+        score: eval::mean_score(&rows),
         rows,
     })
 }

@@ -29,7 +29,7 @@ use super::run::{
     LOCK_FILE, METRICS_FILE, MODEL_FILE, Model, Networks, PARTIAL_SUFFIX, TARGET_FILE,
     VALIDATION_FILE, read_checkpoint, read_run_config, write_atomic,
 };
-use crate::eval::{EvalRow, EvalSpec};
+use crate::eval::{EvalRow, EvalSpec, mean_score};
 use crate::files::{read_json, read_toml_if_present};
 use crate::process::{LogFile, Supervisor};
 use crate::progress::Progress;
@@ -188,10 +188,6 @@ fn candidate_rows(
             evaluate_policy(&model.policy(&adapted), &adapted, "trained", spec, 0.0)
         })
         .collect()
-}
-
-fn mean_score(rows: &[EvalRow]) -> f64 {
-    rows.iter().map(|r| r.score).sum::<f64>() / rows.len() as f64
 }
 
 /// Scores every learner's candidates on the selection episodes, delivers the best (see

@@ -53,6 +53,11 @@ impl EvalRow {
     }
 }
 
+/// The mean of `rows`' scores: one number for a policy scored on several scenarios.
+pub fn mean_score(rows: &[EvalRow]) -> f64 {
+    rows.iter().map(|r| r.score).sum::<f64>() / rows.len() as f64
+}
+
 /// How an evaluation is played: its episode count, the seed its episodes are drawn from,
 /// and the worker threads (which do not change the results).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -13,7 +13,7 @@ use super::plan::{
 };
 use crate::agent::run::{self, CONFIG_FILE, CheckpointInfo, EVAL_FILE, RunConfig};
 use crate::agent::{Model, TrainConfig, TrainOptions, Trainer};
-use crate::eval::{Contender, EvalRow, EvalSpec};
+use crate::eval::{Contender, EvalRow, EvalSpec, mean_score};
 use crate::progress::Unwatched;
 use crate::scenario::{Scenario, UnitTypes, resolve_scenario};
 
@@ -322,8 +322,7 @@ impl Plan {
                 },
                 context,
             )?;
-            let mean = rows.iter().map(|r| r.score).sum::<f64>() / rows.len() as f64;
-            candidates.push((model.clone(), mean));
+            candidates.push((model.clone(), mean_score(&rows)));
         }
         // Best first; ties keep candidate order.
         let mut ranked: Vec<&(PathBuf, f64)> = candidates.iter().collect();

@@ -58,6 +58,21 @@ impl Default for SmacOptions {
     }
 }
 
+impl SmacOptions {
+    /// Whether the options can be played: a step of 1 to 10,000 game loops, moves of a
+    /// positive length.
+    pub fn check(&self) -> Result<(), String> {
+        let (step_mul, move_amount) = (self.step_mul, self.move_amount);
+        if !(1..=10_000).contains(&step_mul) {
+            return Err(format!("step_mul {step_mul} is out of range (1 to 10000)"));
+        }
+        if !(move_amount.is_finite() && move_amount > 0.0) {
+            return Err(format!("move_amount {move_amount} must be positive"));
+        }
+        Ok(())
+    }
+}
+
 /// SMAC's fixed ranges (`unit_sight_range`, `unit_shoot_range`), centre to centre.
 pub const SIGHT_RANGE: f32 = 9.0;
 pub const SHOOT_RANGE: f32 = 6.0;
@@ -114,6 +129,17 @@ impl SmacStats {
         } else {
             f64::from(self.battles_won) / f64::from(self.battles_game)
         }
+    }
+}
+
+/// Several envs' statistics as one env's would read.
+impl std::iter::Sum for SmacStats {
+    fn sum<I: Iterator<Item = Self>>(iter: I) -> Self {
+        iter.fold(Self::default(), |total, s| Self {
+            battles_won: total.battles_won + s.battles_won,
+            battles_game: total.battles_game + s.battles_game,
+            timeouts: total.timeouts + s.timeouts,
+        })
     }
 }
 
