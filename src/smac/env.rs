@@ -723,44 +723,24 @@ impl SmacEnv {
             self.write_obs(out);
             return;
         }
-        let centre = Vec2::splat(MAP_SIZE / 2.0);
         let bits = self.map.unit_type_bits;
         let (ally_shields, enemy_shields) =
             (self.map.shield_bits_ally(), self.map.shield_bits_enemy());
         let ally_feats = 4 + ally_shields + bits;
         let enemy_feats = 3 + enemy_shields + bits;
         let allies_end = self.n_agents() * ally_feats;
-        for (row, ally) in out[..allies_end]
-            .chunks_mut(ally_feats)
-            .zip(&self.allies_now)
-        {
-            let Some(ally) = ally else { continue };
-            let relative = (ally.position - centre) / MAP_SIZE;
-            row[0] = ally.health / ally.health_max;
-            row[1] = ally.cooldown / ally.max_cooldown;
-            row[2] = relative.x;
-            row[3] = relative.y;
-            if ally_shields > 0 {
-                row[4] = shield_fraction(ally);
-            }
-            // SMAC's type bits fill the row's last columns.
-            if let Some(bit) = ally.type_bit {
-                row[ally_feats - bits + bit] = 1.0;
+        let ally_rows = out[..allies_end].chunks_mut(ally_feats);
+        for (row, ally) in ally_rows.zip(&self.allies_now) {
+            if let Some(ally) = ally {
+                let cooldown = ally.cooldown / ally.max_cooldown;
+                write_state_row(row, ally, Some(cooldown), ally_shields > 0, bits);
             }
         }
         let enemies_end = allies_end + self.n_enemies() * enemy_feats;
         let enemy_rows = out[allies_end..enemies_end].chunks_mut(enemy_feats);
         for (row, enemy) in enemy_rows.zip(&self.enemies_now) {
-            let Some(enemy) = enemy else { continue };
-            let relative = (enemy.position - centre) / MAP_SIZE;
-            row[0] = enemy.health / enemy.health_max;
-            row[1] = relative.x;
-            row[2] = relative.y;
-            if enemy_shields > 0 {
-                row[3] = shield_fraction(enemy);
-            }
-            if let Some(bit) = enemy.type_bit {
-                row[enemy_feats - bits + bit] = 1.0;
+            if let Some(enemy) = enemy {
+                write_state_row(row, enemy, None, enemy_shields > 0, bits);
             }
         }
         let mut end = enemies_end;
@@ -804,6 +784,30 @@ const DIRECTIONS: [Vec2; 4] = [Vec2::Y, Vec2::NEG_Y, Vec2::X, Vec2::NEG_X];
 /// Within sight: strictly closer than the sight range (SMAC's `dist < sight_range`).
 fn visible(me: &Seen, other: &Seen) -> bool {
     me.position.distance(other.position) < SIGHT_RANGE
+}
+
+/// A unit's row of the state: health, the cooldown (allies only), the position from the
+/// map's centre, the shield (where the side has shields), SMAC's type bits in the last
+/// `bits` columns.
+fn write_state_row(
+    row: &mut [f32],
+    unit: &Seen,
+    cooldown: Option<f32>,
+    shields: bool,
+    bits: usize,
+) {
+    let relative = (unit.position - Vec2::splat(MAP_SIZE / 2.0)) / MAP_SIZE;
+    let values = std::iter::once(unit.health / unit.health_max)
+        .chain(cooldown)
+        .chain([relative.x, relative.y])
+        .chain(shields.then(|| shield_fraction(unit)));
+    for (cell, value) in row.iter_mut().zip(values) {
+        *cell = value;
+    }
+    if let Some(bit) = unit.type_bit {
+        let columns = row.len();
+        row[columns - bits + bit] = 1.0;
+    }
 }
 
 fn shield_fraction(unit: &Seen) -> f32 {
