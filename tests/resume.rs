@@ -2,6 +2,7 @@
 //! SIGKILL (during checkpoint writes too), then `train --resume`, against an
 //! uninterrupted run of the same configuration.
 
+use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -22,29 +23,11 @@ fn config_file(dir: &Path, every: u64) -> PathBuf {
     path
 }
 
-fn train(out: &Path, config: &Path, stderr: Stdio) -> Child {
+/// `skirmish train <args>` on one thread, on the CPU, its stdout dropped.
+fn skirmish_train(args: &[&OsStr], stderr: Stdio) -> Child {
     Command::new(env!("CARGO_BIN_EXE_skirmish"))
-        .args([
-            "train",
-            "--preset",
-            "tiny",
-            "--scenario",
-            "8m",
-            "--steps",
-            STEPS,
-        ])
-        .args([
-            "--device",
-            "cpu",
-            "--threads",
-            "1",
-            "--seed",
-            "3",
-            "--config",
-        ])
-        .arg(config)
-        .arg("--out")
-        .arg(out)
+        .args(["train", "--device", "cpu", "--threads", "1"])
+        .args(args)
         .env("RAYON_NUM_THREADS", "1")
         .stdout(Stdio::null())
         .stderr(stderr)
@@ -52,15 +35,25 @@ fn train(out: &Path, config: &Path, stderr: Stdio) -> Child {
         .unwrap()
 }
 
+fn train(out: &Path, config: &Path, stderr: Stdio) -> Child {
+    let args = [
+        "--preset",
+        "tiny",
+        "--scenario",
+        "8m",
+        "--steps",
+        STEPS,
+        "--seed",
+        "3",
+    ];
+    let mut args: Vec<&OsStr> = args.iter().map(OsStr::new).collect();
+    args.extend([OsStr::new("--config"), config.as_os_str()]);
+    args.extend([OsStr::new("--out"), out.as_os_str()]);
+    skirmish_train(&args, stderr)
+}
+
 fn resume_run(out: &Path, stderr: Stdio) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_skirmish"))
-        .args(["train", "--device", "cpu", "--threads", "1", "--resume"])
-        .arg(out)
-        .env("RAYON_NUM_THREADS", "1")
-        .stdout(Stdio::null())
-        .stderr(stderr)
-        .spawn()
-        .unwrap()
+    skirmish_train(&[OsStr::new("--resume"), out.as_os_str()], stderr)
 }
 
 /// Waits for a child started with stderr piped; its stderr.
