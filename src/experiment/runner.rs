@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use anyhow::Context;
 
-use super::plan::Plan;
+use super::plan::{EvaluateJob, JobKind, Plan, Subject};
 use crate::agent::DeviceChoice;
 use crate::process::{LogFile, Supervisor};
 use crate::progress::Progress;
@@ -92,9 +92,10 @@ pub fn log_file(plan: &Plan, id: &str) -> PathBuf {
 
 /// Runs every job not done yet, each as `program ARGS` in a process of its own, at most
 /// `parallel` at once, in dependency order. A failed job stops only what waits for it.
-/// Of the jobs ready to start, those of later waves go first (a finished model's
-/// evaluation before the next training), so that an experiment cut short holds whole
-/// results for the models it has. The jobs die with this process.
+/// Of the jobs ready to start, the scripted players' evaluations go first (short, and
+/// every model's score is read beside them), then those of later waves (a finished
+/// model's evaluation before the next training), so that an experiment cut short holds
+/// whole results for the models it has. The jobs die with this process.
 pub fn run_plan(
     plan: &Plan,
     command: &JobCommand,
@@ -184,11 +185,21 @@ enum JobState {
     Failed,
 }
 
-/// The order in which ready jobs are considered: later waves first, plan order within a
-/// wave.
+/// The order in which ready jobs are considered: the scripted players' evaluations, then
+/// later waves first, plan order within a wave.
 fn start_order(plan: &Plan) -> Vec<usize> {
     let mut order: Vec<usize> = (0..plan.jobs.len()).collect();
-    order.sort_by_key(|&i| std::cmp::Reverse(plan.jobs[i].wave));
+    order.sort_by_key(|&i| {
+        let job = &plan.jobs[i];
+        let scripted = matches!(
+            &job.kind,
+            JobKind::Evaluate(EvaluateJob {
+                subject: Subject::Scripted(_),
+                ..
+            })
+        );
+        (!scripted, std::cmp::Reverse(job.wave))
+    });
     order
 }
 
@@ -273,7 +284,7 @@ mod tests {
     use crate::experiment::plan::plan_of;
 
     #[test]
-    fn a_finished_models_evaluation_is_considered_before_the_next_training() {
+    fn scripted_players_then_finished_models_are_evaluated_before_the_next_training() {
         let text = r#"
 name = "order"
 [[run]]
@@ -285,7 +296,7 @@ replicates = 2
 name = "4m"
 scenarios = ["4m"]
 episodes = 10
-players = []
+players = ["na"]
 "#;
         let plan = plan_of(text);
         let ids: Vec<&str> = start_order(&plan)
@@ -295,6 +306,7 @@ players = []
         assert_eq!(
             ids,
             [
+                "eval/4m/scripted/NA",
                 "eval/4m/a/seed0",
                 "eval/4m/a/seed1",
                 "train/a/seed0",
