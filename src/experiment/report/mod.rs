@@ -161,7 +161,8 @@ fn runs_section(plan: &Plan, facts: &[Vec<RunFacts>]) -> String {
                 .join(", ");
             rows.push(vec![
                 group.name.clone(),
-                format!("[{0}]({0})", plan.relative(model)),
+                // A folder name, not a link: reports are copied away from their runs.
+                format!("`{}`", plan.relative(model)),
                 train_scenarios(plan, model),
                 f.env_steps.map_or("–".into(), |s| s.to_string()),
                 f.episodes.len().to_string(),
