@@ -511,6 +511,8 @@ fn trajectory(threads: usize) -> Vec<(u32, i64, u32)> {
 fn vec_env_results_do_not_depend_on_threads() {
     let one = trajectory(1);
     assert_eq!(one, trajectory(2));
+    // More threads than envs: the caller's share is empty.
+    assert_eq!(one, trajectory(4));
     // The envs are seeded apart: they play different episodes.
     assert_ne!(
         one.iter().step_by(3).collect::<Vec<_>>(),

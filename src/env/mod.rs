@@ -6,11 +6,13 @@
 //! - `action`: PySC2's functions and screen points, validated;
 //! - `reward`: LTD2 and its variants;
 //! - `environment`: [`Env`], one simulation stepped as PySC2 steps;
-//! - `vec_env`: [`VecEnv`], environments stepped together on a thread pool.
+//! - `vec_env`, `lockstep`: [`VecEnv`], environments stepped together, each share of them
+//!   on the same thread every call.
 
 mod action;
 mod environment;
 mod features;
+mod lockstep;
 mod reward;
 mod screen;
 mod vec_env;

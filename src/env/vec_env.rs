@@ -1,9 +1,13 @@
 //! N independent environments stepped in parallel.
 
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
 use rayon::prelude::*;
 
 use super::action::{Action, ActionError};
 use super::environment::{Env, TimeStep};
+use super::lockstep::Lockstep;
 use crate::scenario::Scenario;
 
 /// The seed of environment `index` of a run seeded `seed` (SplitMix64 of both), so that
@@ -18,35 +22,33 @@ pub fn env_seed(seed: u64, index: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-fn thread_pool(threads: usize) -> Option<rayon::ThreadPool> {
-    (threads > 1).then(|| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .expect("a rayon thread pool")
-    })
+fn thread_pool(threads: usize) -> Option<Lockstep> {
+    (threads > 1).then(|| Lockstep::new(threads))
 }
 
-/// Environments stepped together on a rayon pool of `threads` threads: PySC2-shaped
-/// [`Env`]s, or any other kind (SMAC's [`SmacEnv`](crate::smac::SmacEnv)). Each env is
-/// independent, so results do not depend on the thread count. With one thread they step
-/// on the caller's thread: handing each call to a pool thread and back costs more than
-/// the 16-env step it carries (about 150 us a call here, measured from Python).
+/// Environments stepped together on `threads` threads: PySC2-shaped [`Env`]s, or any
+/// other kind (SMAC's [`SmacEnv`](crate::smac::SmacEnv)). The envs are cut into `threads`
+/// contiguous shares, each stepped on the same thread every call (the first on the
+/// caller's) unless that thread is late (`lockstep.rs` says why not a rayon pool). Each
+/// env is independent, so results do not depend on the thread count.
 pub struct VecEnv<E = Env> {
     envs: Vec<E>,
     /// `None` for one thread.
-    pool: Option<rayon::ThreadPool>,
+    pool: Option<Lockstep>,
 }
 
 impl VecEnv {
     pub fn new(scenario: &Scenario, count: usize, seed: u64, threads: usize) -> Self {
         let make = |i: usize| Env::new(scenario.clone(), env_seed(seed, i as u64));
-        let pool = thread_pool(threads);
-        let envs = match &pool {
-            Some(pool) => pool.install(|| (0..count).into_par_iter().map(make).collect()),
-            None => (0..count).map(make).collect(),
+        let envs = if threads > 1 {
+            (0..count).into_par_iter().map(make).collect()
+        } else {
+            (0..count).map(make).collect()
         };
-        Self { envs, pool }
+        Self {
+            envs,
+            pool: thread_pool(threads),
+        }
     }
 
     pub fn reset(&mut self) -> Vec<TimeStep> {
@@ -85,23 +87,52 @@ impl<E: Send> VecEnv<E> {
         &mut self.envs
     }
 
-    /// Runs `work` on every env in parallel (e.g. whole episodes with a player each). The
-    /// rayon work `work` itself starts runs on this pool, or with one thread, on the
-    /// caller's.
+    /// Runs `work` on every env in parallel (e.g. whole episodes with a player each) and
+    /// returns its results in env order. Rayon work that `work` starts runs on rayon's
+    /// global pool.
     pub fn run<R: Send>(&mut self, work: impl Fn(usize, &mut E) -> R + Sync) -> Vec<R> {
-        let envs = &mut self.envs;
-        match &self.pool {
-            Some(pool) => pool.install(|| {
-                envs.par_iter_mut()
-                    .enumerate()
-                    .map(|(i, env)| work(i, env))
-                    .collect()
-            }),
-            None => envs
+        let Some(pool) = &self.pool else {
+            return self
+                .envs
                 .iter_mut()
                 .enumerate()
                 .map(|(i, env)| work(i, env))
-                .collect(),
-        }
+                .collect();
+        };
+        // Share s is envs [s n / shares, (s + 1) n / shares), claimed one by one through
+        // its cursor: each thread steps its own share first (its envs stay in its caches),
+        // then claims what is left of the others', so a thread that wakes late (about a
+        // millisecond for an idle core of these VMs) does not hold the call up. Each env's
+        // lock is taken once a call, by the thread that claimed it: never contended.
+        let (n, shares) = (self.envs.len(), pool.shares());
+        let end = |share: usize| (share + 1) * n / shares;
+        let cursors: Vec<AtomicUsize> = (0..shares)
+            .map(|share| AtomicUsize::new(share * n / shares))
+            .collect();
+        let cells: Vec<Mutex<(&mut E, Option<R>)>> = self
+            .envs
+            .iter_mut()
+            .map(|env| Mutex::new((env, None)))
+            .collect();
+        pool.run(|me| {
+            for share in (me..shares).chain(0..me) {
+                loop {
+                    let i = cursors[share].fetch_add(1, Ordering::Relaxed);
+                    if i >= end(share) {
+                        break;
+                    }
+                    let mut cell = cells[i].lock().unwrap_or_else(|e| e.into_inner());
+                    let (env, result) = &mut *cell;
+                    *result = Some(work(i, env));
+                }
+            }
+        });
+        cells
+            .into_iter()
+            .map(|cell| {
+                let (_, result) = cell.into_inner().unwrap_or_else(|e| e.into_inner());
+                result.expect("every env is claimed once a call")
+            })
+            .collect()
     }
 }
