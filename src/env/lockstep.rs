@@ -1,14 +1,15 @@
-//! Threads that run one task per share of a [`VecEnv`](super::VecEnv)'s envs, call after
-//! call, the caller running the first share itself.
+//! Threads that step a [`VecEnv`](super::VecEnv)'s envs call after call, each keeping its
+//! share of them, the caller stepping the first share itself.
 //!
 //! Why not a rayon pool: a VecEnv call is short (16 envs are about a millisecond) and comes
 //! again soon, after the caller's own work on the batch (a Python agent converting it).
 //! Rayon's idle workers fall asleep within microseconds, so every call paid a futex wake
 //! of a sleeping thread and another of the caller, and its work stealing moved envs
 //! between cores from call to call: from Python, 2 envs stepped slower on 2 threads than
-//! on 1 (0.73x). Here each thread keeps its envs (their caches stay warm; `VecEnv::run`
-//! lets the others take a late thread's), the caller does a share instead of waiting, and an idle worker of a caller that comes back quickly
-//! spins for [`SPIN`] before it parks, so the next call finds it awake.
+//! on 1 (0.73x). Here each thread steps the same envs every call (their caches stay
+//! warm) and then takes what is left of a late thread's, the caller does a share instead
+//! of waiting, and an idle worker of a caller that comes back quickly spins for [`SPIN`]
+//! before it parks, so the next call finds it awake.
 
 use std::any::Any;
 use std::panic::{self, AssertUnwindSafe};
@@ -79,9 +80,33 @@ impl Lockstep {
         self.handles.len() + 1
     }
 
+    /// Runs `work(i)` for every `i` in `0..n` once, in parallel. Share s is
+    /// `[s n / shares, (s + 1) n / shares)`, claimed one index at a time through its
+    /// cursor: each thread runs its own share first, then claims what is left of the
+    /// others', so a thread that wakes late (about a millisecond for an idle core of these
+    /// VMs) does not hold the call up.
+    pub fn for_each(&self, n: usize, work: impl Fn(usize) + Sync) {
+        let shares = self.shares();
+        let end = |share: usize| (share + 1) * n / shares;
+        let cursors: Vec<AtomicUsize> = (0..shares)
+            .map(|share| AtomicUsize::new(share * n / shares))
+            .collect();
+        self.run(|me| {
+            for share in (me..shares).chain(0..me) {
+                loop {
+                    let i = cursors[share].fetch_add(1, SeqCst);
+                    if i >= end(share) {
+                        break;
+                    }
+                    work(i);
+                }
+            }
+        });
+    }
+
     /// Runs `task(share)` for every share at once, share 0 on the caller, and returns
     /// when all are done; a panic in any share is resumed here after all have finished.
-    pub fn run(&self, task: impl Fn(usize) + Sync) {
+    fn run(&self, task: impl Fn(usize) + Sync) {
         let task: Task<'_> = &task;
         let shared = &*self.shared;
         shared.busy.store(self.handles.len(), SeqCst);
@@ -204,6 +229,23 @@ mod tests {
         }
         let counts: Vec<usize> = counts.iter().map(|c| c.load(SeqCst)).collect();
         assert_eq!(counts, [2_000; 3]);
+    }
+
+    #[test]
+    fn for_each_runs_every_index_once_however_many_threads() {
+        for (threads, n) in [(2, 0), (2, 1), (2, 17), (4, 3), (3, 64)] {
+            let pool = Lockstep::new(threads);
+            let counts: Vec<AtomicUsize> = (0..n).map(|_| AtomicUsize::new(0)).collect();
+            for _ in 0..50 {
+                pool.for_each(n, |i| {
+                    counts[i].fetch_add(1, SeqCst);
+                });
+            }
+            assert!(
+                counts.iter().all(|c| c.load(SeqCst) == 50),
+                "{threads} threads, {n}"
+            );
+        }
     }
 
     #[test]

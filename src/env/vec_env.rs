@@ -1,7 +1,6 @@
 //! N independent environments stepped in parallel.
 
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 
@@ -29,7 +28,7 @@ fn thread_pool(threads: usize) -> Option<Lockstep> {
 /// Environments stepped together on `threads` threads: PySC2-shaped [`Env`]s, or any
 /// other kind (SMAC's [`SmacEnv`](crate::smac::SmacEnv)). The envs are cut into `threads`
 /// contiguous shares, each stepped on the same thread every call (the first on the
-/// caller's) unless that thread is late (`lockstep.rs` says why not a rayon pool). Each
+/// caller's) unless that thread is late (`lockstep.rs` says how, and why not rayon). Each
 /// env is independent, so results do not depend on the thread count.
 pub struct VecEnv<E = Env> {
     envs: Vec<E>,
@@ -99,33 +98,17 @@ impl<E: Send> VecEnv<E> {
                 .map(|(i, env)| work(i, env))
                 .collect();
         };
-        // Share s is envs [s n / shares, (s + 1) n / shares), claimed one by one through
-        // its cursor: each thread steps its own share first (its envs stay in its caches),
-        // then claims what is left of the others', so a thread that wakes late (about a
-        // millisecond for an idle core of these VMs) does not hold the call up. Each env's
-        // lock is taken once a call, by the thread that claimed it: never contended.
-        let (n, shares) = (self.envs.len(), pool.shares());
-        let end = |share: usize| (share + 1) * n / shares;
-        let cursors: Vec<AtomicUsize> = (0..shares)
-            .map(|share| AtomicUsize::new(share * n / shares))
-            .collect();
+        // Each env's lock is taken once a call, by the thread that runs it: never
+        // contended.
         let cells: Vec<Mutex<(&mut E, Option<R>)>> = self
             .envs
             .iter_mut()
             .map(|env| Mutex::new((env, None)))
             .collect();
-        pool.run(|me| {
-            for share in (me..shares).chain(0..me) {
-                loop {
-                    let i = cursors[share].fetch_add(1, Ordering::Relaxed);
-                    if i >= end(share) {
-                        break;
-                    }
-                    let mut cell = cells[i].lock().unwrap_or_else(|e| e.into_inner());
-                    let (env, result) = &mut *cell;
-                    *result = Some(work(i, env));
-                }
-            }
+        pool.for_each(cells.len(), |i| {
+            let mut cell = cells[i].lock().unwrap_or_else(|e| e.into_inner());
+            let (env, result) = &mut *cell;
+            *result = Some(work(i, env));
         });
         cells
             .into_iter()
