@@ -392,8 +392,17 @@ fn redrawn_observations_equal_fresh_ones() {
         while episodes < 2 {
             let obs = step.observation.clone();
             let pixels = PixelMap::rasterise(&camera, &obs.units);
-            assert_eq!(obs.pixels, pixels);
-            assert_eq!(obs.feature_screen, feature_layers(&pixels, &obs.units));
+            assert_eq!(obs.pixels(), &pixels);
+            let layers = feature_layers(&pixels, &obs.units);
+            assert_eq!(obs.feature_screen(), layers);
+            let mut stale = vec![0xab; layers.len()];
+            obs.write_feature_bytes(&mut stale);
+            assert!(
+                stale
+                    .iter()
+                    .zip(&layers)
+                    .all(|(&b, &v)| b as u16 == v.min(255))
+            );
             let own = obs.units.iter().filter(|u| u.side == Side::Player).count() as u32;
             assert_eq!(
                 (obs.own_units, obs.enemy_units),
@@ -800,24 +809,32 @@ fn feature_bytes_are_the_layers_and_players_act_on_layers_alone() {
     for _ in 0..30 {
         let obs = step.observation.clone();
         let bytes = obs.feature_bytes();
-        assert_eq!(bytes.len(), obs.feature_screen.len());
+        assert_eq!(bytes.len(), obs.feature_screen().len());
         assert!(
             bytes
                 .iter()
-                .zip(&obs.feature_screen)
+                .zip(obs.feature_screen())
                 .all(|(&b, &v)| u16::from(b) == v)
         );
+        // Written into a stale buffer (a recycled batch row), every byte is rewritten.
+        let mut stale = vec![0xab; bytes.len()];
+        obs.write_feature_bytes(&mut stale);
+        assert_eq!(stale, bytes);
         // Stalkers carry shields: the layer is not empty.
         assert!(obs.layer(Layer::UnitShields).iter().any(|&v| v > 0));
         let rebuilt = Observation::from_layers(
             obs.size,
-            obs.feature_screen.clone(),
+            obs.feature_screen().to_vec(),
             obs.available_actions.clone(),
             obs.game_loop,
             obs.own_units,
             obs.enemy_units,
         );
         assert_eq!(rebuilt.unit_at(Point::new(0, 0)), None);
+        assert_eq!(rebuilt.feature_bytes(), bytes);
+        let mut stale = vec![0xab; bytes.len()];
+        rebuilt.write_feature_bytes(&mut stale);
+        assert_eq!(stale, bytes);
         for kind in Scripted::ALL {
             assert_eq!(
                 kind.player(4).act(&rebuilt),

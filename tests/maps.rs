@@ -159,7 +159,7 @@ fn the_camera_sits_three_south_of_the_centre() {
     let unit = &first.observation.units[0];
     let (x, y) = env.camera().world_to_pixel(unit.position);
     assert_eq!(
-        first.observation.pixels.unit_at(x as usize, y as usize),
+        first.observation.pixels().unit_at(x as usize, y as usize),
         Some(0)
     );
 }

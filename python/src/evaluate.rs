@@ -79,5 +79,5 @@ pub fn evaluate<'py>(
 #[pyo3(signature = (scenario, seconds=3.0, threads=1))]
 pub fn bench_env(py: Python<'_>, scenario: &PyScenario, seconds: f64, threads: usize) -> f64 {
     let s = &scenario.scenario;
-    py.detach(|| skirmish::bench::bench_env(s, seconds, threads.max(1)).agent_steps_per_s)
+    py.detach(|| skirmish::bench::bench_env(s, seconds, threads.max(1), 1).agent_steps_per_s)
 }

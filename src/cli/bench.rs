@@ -12,7 +12,7 @@ pub enum BenchCommand {
     /// Headless simulation speed with idle player units, against bare rapier physics.
     Sim(SpeedArgs),
     /// Environment speed: full observations, the RA player.
-    Env(SpeedArgs),
+    Env(EnvArgs),
     /// SMAC env steps per second: random available actions, obs and state every step.
     Smac(SmacArgs),
     /// Training speed: acting and learning together, for a preset.
@@ -57,6 +57,16 @@ pub struct SpeedArgs {
     scenario: String,
     #[command(flatten)]
     rate: RateArgs,
+}
+
+#[derive(Args)]
+pub struct EnvArgs {
+    #[command(flatten)]
+    speed: SpeedArgs,
+    /// Envs each thread steps in turn (a `VecEnv` with more envs than threads); above 1,
+    /// one env a thread is measured too, interleaved, and the ratio reported.
+    #[arg(long, default_value_t = 1, value_parser = at_least_one())]
+    envs_per_thread: usize,
 }
 
 #[derive(Args)]
@@ -133,9 +143,13 @@ pub fn run(command: BenchCommand, context: &Context) -> anyhow::Result<()> {
             let report = bench::bench_sim(&scenario, args.rate.seconds, args.rate.threads);
             print_report(&report, args.rate.json)
         }
-        BenchCommand::Env(args) => {
+        BenchCommand::Env(EnvArgs {
+            speed: args,
+            envs_per_thread,
+        }) => {
             let scenario = context.scenario(&args.scenario)?;
-            let report = bench::bench_env(&scenario, args.rate.seconds, args.rate.threads);
+            let (seconds, threads) = (args.rate.seconds, args.rate.threads);
+            let report = bench::bench_env(&scenario, seconds, threads, envs_per_thread);
             print_report(&report, args.rate.json)
         }
         BenchCommand::Smac(args) => {

@@ -55,9 +55,9 @@ impl TimeStep {
 pub struct Observation {
     /// Screen size S.
     pub size: usize,
-    /// PySC2's `feature_screen`: `Layer::ALL.len()` layers of S x S, layer-major, each
-    /// row-major `(y, x)` with the origin top-left.
-    pub feature_screen: Vec<u16>,
+    /// PySC2's `feature_screen` (see [`feature_screen`](Self::feature_screen)); private
+    /// so that, when `drawn`, its only non-zero cells are those `pixels` covers.
+    feature_screen: Vec<u16>,
     pub available_actions: Vec<FunctionId>,
     /// Game loops played in this episode.
     pub game_loop: u32,
@@ -65,7 +65,9 @@ pub struct Observation {
     pub enemy_units: u32,
     /// The units on the field, in the order the pixel map refers to them.
     pub units: Vec<UnitState>,
-    pub pixels: PixelMap,
+    pixels: PixelMap,
+    /// The layers are `pixels`' drawing of `units`: zero wherever no unit is.
+    drawn: bool,
 }
 
 impl Observation {
@@ -81,6 +83,7 @@ impl Observation {
             enemy_units: 0,
             units,
             pixels,
+            drawn: true,
         };
         observation.summarise_units();
         observation
@@ -140,22 +143,56 @@ impl Observation {
             enemy_units,
             units: Vec::new(),
             pixels: PixelMap::empty(size),
+            drawn: false,
         }
     }
 
     /// `feature_screen` as bytes (values above 255 saturate; the shipped unit types stay
     /// below): what the Python package hands out as a `uint8` array.
     pub fn feature_bytes(&self) -> Vec<u8> {
-        self.feature_screen.iter().map(|&v| saturated(v)).collect()
+        let mut bytes = vec![0; self.feature_screen.len()];
+        self.write_nonzero_bytes(&mut bytes);
+        bytes
     }
 
     /// [`feature_bytes`](Self::feature_bytes) into `out` (e.g. one env's rows of a stacked
     /// batch).
     pub fn write_feature_bytes(&self, out: &mut [u8]) {
         assert_eq!(out.len(), self.feature_screen.len(), "one byte per cell");
-        for (byte, &value) in out.iter_mut().zip(&self.feature_screen) {
-            *byte = saturated(value);
+        if self.drawn {
+            out.fill(0);
         }
+        self.write_nonzero_bytes(out);
+    }
+
+    /// Writes every cell of `out` that may be non-zero. A drawn observation's layers are
+    /// read only where a unit is: reading the whole screen (113 KB at 84x84) each step
+    /// cost 16 envs stepped on one thread about 8% of their speed.
+    fn write_nonzero_bytes(&self, out: &mut [u8]) {
+        if self.drawn {
+            let cells = self.size * self.size;
+            for cell in self.pixels.covered_cells() {
+                for layer in 0..Layer::ALL.len() {
+                    let i = layer * cells + cell;
+                    out[i] = saturated(self.feature_screen[i]);
+                }
+            }
+        } else {
+            for (byte, &value) in out.iter_mut().zip(&self.feature_screen) {
+                *byte = saturated(value);
+            }
+        }
+    }
+
+    /// PySC2's `feature_screen`: `Layer::ALL.len()` layers of S x S, layer-major, each
+    /// row-major `(y, x)` with the origin top-left.
+    pub fn feature_screen(&self) -> &[u16] {
+        &self.feature_screen
+    }
+
+    /// Which unit each pixel shows.
+    pub fn pixels(&self) -> &PixelMap {
+        &self.pixels
     }
 
     pub fn layer(&self, layer: Layer) -> &[u16] {

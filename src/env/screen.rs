@@ -174,6 +174,11 @@ impl PixelMap {
         (o != NO_UNIT).then_some(o as usize)
     }
 
+    /// Every covered cell (some more than once).
+    pub fn covered_cells(&self) -> impl Iterator<Item = usize> + '_ {
+        self.covered.iter().map(|&c| c as usize)
+    }
+
     /// (cell, unit index) for every covered cell.
     fn covered(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
         self.covered
