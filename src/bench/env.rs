@@ -45,13 +45,13 @@ pub fn bench_env(
     } else {
         let mut one = Lanes::new(scenario, threads, 1);
         let slice = Duration::from_secs_f64(seconds / f64::from(SLICES));
-        let (mut many_steps, mut one_steps) = (0.0, 0.0);
+        let (mut many_rates, mut one_rates) = (0.0, 0.0);
         for _ in 0..SLICES {
-            many_steps += many.play(slice);
-            one_steps += one.play(slice);
+            many_rates += many.play(slice);
+            one_rates += one.play(slice);
         }
         let slices = f64::from(SLICES);
-        (many_steps / slices, Some(one_steps / slices))
+        (many_rates / slices, Some(one_rates / slices))
     };
     EnvBenchReport {
         scenario: scenario.name.clone(),
@@ -92,10 +92,10 @@ impl Lanes {
         }
     }
 
-    /// Plays for `duration`: agent steps/s over all threads.
+    /// Plays for `duration` (and the round of envs that runs past it): agent steps/s,
+    /// summed over threads.
     fn play(&mut self, duration: Duration) -> f64 {
-        let steps: u64 = self
-            .envs
+        self.envs
             .run(|_, lane| {
                 let (start, mut steps) = (Instant::now(), 0u64);
                 while start.elapsed() < duration {
@@ -105,11 +105,10 @@ impl Lanes {
                         steps += 1;
                     }
                 }
-                steps
+                steps as f64 / start.elapsed().as_secs_f64()
             })
             .into_iter()
-            .sum();
-        steps as f64 / duration.as_secs_f64()
+            .sum()
     }
 }
 
