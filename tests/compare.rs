@@ -19,6 +19,8 @@ fn row(scenario: &str, player: &str, score: f64) -> EvalRow {
         draws: 0,
         losses: episodes - wins,
         score,
+        attack_clicks: 0,
+        attack_clicks_on_enemy: 0,
     }
 }
 

@@ -610,6 +610,34 @@ fn evaluation_is_deterministic_whatever_the_threads() {
 }
 
 #[test]
+fn evaluations_count_the_attack_clicks_that_land_on_an_enemy() {
+    let s = scenario("4m");
+    let row = |player: Scripted| {
+        let spec = EvalSpec {
+            episodes: 8,
+            seed: 3,
+            threads: 1,
+        };
+        evaluate(
+            &s,
+            player.name(),
+            &|seed| player.player(seed),
+            spec,
+            &Unwatched,
+            None,
+        )
+        .unwrap()
+    };
+    let (na, ra, awn) = (row(Scripted::Na), row(Scripted::Ra), row(Scripted::Awn));
+    assert_eq!((na.attack_clicks, na.attack_on_enemy()), (0, None));
+    // AWN clicks enemy pixels only; RA's uniformly random pixels rarely show one.
+    assert!(awn.attack_clicks > 8 * 10);
+    assert_eq!(awn.attack_on_enemy(), Some(1.0));
+    assert!(ra.attack_clicks > 8 * 10);
+    assert!(ra.attack_on_enemy().unwrap() < 0.1, "{ra:?}");
+}
+
+#[test]
 fn every_reward_formula_values_one_kill_at_one() {
     use skirmish::scenario::RewardFormula::*;
     for (formula, win_bonus) in [

@@ -147,6 +147,18 @@ fn the_report_has_its_sections_and_score_tables() {
             assert!((0.0..=1.0).contains(&score));
         }
     }
+    // The same episodes' attack clicks on an enemy: NA makes none, RA's random ones count.
+    let clicks = csv_rows(&direct.join("tables/both-attack-on-enemy.csv"));
+    assert_eq!(clicks[0], matrix[0]);
+    let by_player = |name: &str| clicks.iter().find(|r| r[0] == name).unwrap()[1..].to_vec();
+    assert_eq!(by_player("*NA* (scripted)"), ["–", "–"]);
+    for cell in by_player("*RA* (scripted)") {
+        assert!(
+            (0.0..=1.0).contains(&cell.parse::<f64>().unwrap()),
+            "{cell}"
+        );
+    }
+    assert!(report.contains("### Attack clicks on an enemy per replicate"));
     let aggregate = csv_rows(&direct.join("tables/both-aggregate.csv"));
     assert_eq!(
         aggregate[0],

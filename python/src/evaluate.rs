@@ -70,6 +70,8 @@ pub fn evaluate<'py>(
         out.set_item("draws", row.draws)?;
         out.set_item("losses", row.losses)?;
         out.set_item("score", row.score)?;
+        out.set_item("attack_clicks", row.attack_clicks)?;
+        out.set_item("attack_clicks_on_enemy", row.attack_clicks_on_enemy)?;
         Ok(out)
     })
 }

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::action::COMPONENTS;
 use super::policy::Decision;
-use crate::env::{FunctionId, Layer, Observation, PLAYER_ENEMY};
+use crate::env::{FunctionId, Observation, Point};
 use crate::sim::Outcome;
 
 /// One finished episode, as `metrics.csv` has it.
@@ -93,11 +93,10 @@ impl EpisodeTally {
             *sum += spread as f64;
         }
         if decision.action.function_id() == FunctionId::AttackScreen {
-            let pixel = decision.action.screen as usize;
+            let pixel = decision.action.screen;
+            let point = Point::new(pixel % size as u32, pixel / size as u32);
             self.attacks += 1;
-            self.attacks_on_enemy += u32::from(
-                observation.at(Layer::PlayerRelative, pixel % size, pixel / size) == PLAYER_ENEMY,
-            );
+            self.attacks_on_enemy += u32::from(observation.shows_enemy_at(point));
         }
     }
 }

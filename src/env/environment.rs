@@ -9,7 +9,8 @@ use super::action::{Action, ActionError, FunctionId, Point};
 use super::features::CompactState;
 use super::reward::RewardScale;
 use super::screen::{
-    Camera, Layer, PixelMap, clear_feature_layers, draw_feature_layers, feature_layers,
+    Camera, Layer, PLAYER_ENEMY, PixelMap, clear_feature_layers, draw_feature_layers,
+    feature_layers,
 };
 use crate::scenario::{FeatureConfig, Scenario};
 use crate::sim::{DamageEvent, EpisodeStatus, Order, Outcome, Side, Simulation, UnitState};
@@ -202,6 +203,11 @@ impl Observation {
 
     pub fn at(&self, layer: Layer, x: usize, y: usize) -> u16 {
         self.layer(layer)[y * self.size + x]
+    }
+
+    /// Whether this pixel shows an enemy (`player_relative`): where a click attacks one.
+    pub fn shows_enemy_at(&self, p: Point) -> bool {
+        self.at(Layer::PlayerRelative, p.x as usize, p.y as usize) == PLAYER_ENEMY
     }
 
     /// The unit a click on this pixel hits.

@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use serde::{Deserialize, Serialize};
 
-use crate::env::{ActionError, Env, VecEnv, env_seed};
+use crate::env::{Action, ActionError, Env, FunctionId, Observation, VecEnv, env_seed};
 use crate::players::{Player, Scripted};
 use crate::progress::Progress;
 use crate::recording::{Recorder, ScenarioSource};
@@ -37,10 +37,16 @@ pub struct EvalRow {
     pub losses: u32,
     /// (wins + draws / 2) / episodes.
     pub score: f64,
+    /// The player's attack_screen clicks, and those on a pixel showing an enemy: whether
+    /// it picks targets or attack-moves (0 in rows scored before they were counted).
+    #[serde(default)]
+    pub attack_clicks: u64,
+    #[serde(default)]
+    pub attack_clicks_on_enemy: u64,
 }
 
 impl EvalRow {
-    pub fn new(scenario: &str, player: &str, counts: OutcomeCounts) -> Self {
+    pub fn new(scenario: &str, player: &str, counts: OutcomeCounts, clicks: AttackClicks) -> Self {
         Self {
             scenario: scenario.to_string(),
             player: player.to_string(),
@@ -49,7 +55,39 @@ impl EvalRow {
             draws: counts.draws,
             losses: counts.losses,
             score: counts.score(),
+            attack_clicks: clicks.clicks,
+            attack_clicks_on_enemy: clicks.on_enemy,
         }
+    }
+
+    /// The share of attack clicks on an enemy (none without attack clicks).
+    pub fn attack_on_enemy(&self) -> Option<f64> {
+        (self.attack_clicks > 0)
+            .then(|| self.attack_clicks_on_enemy as f64 / self.attack_clicks as f64)
+    }
+}
+
+/// A player's attack_screen clicks, and those on an enemy in the observation it chose
+/// them on.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct AttackClicks {
+    pub clicks: u64,
+    pub on_enemy: u64,
+}
+
+impl AttackClicks {
+    pub fn count(&mut self, action: &Action, observation: &Observation) {
+        if let (FunctionId::AttackScreen, Some(point)) = (action.function, action.points[0]) {
+            self.clicks += 1;
+            self.on_enemy += u64::from(observation.shows_enemy_at(point));
+        }
+    }
+}
+
+impl std::ops::AddAssign for AttackClicks {
+    fn add_assign(&mut self, other: Self) {
+        self.clicks += other.clicks;
+        self.on_enemy += other.on_enemy;
     }
 }
 
@@ -106,11 +144,12 @@ pub fn evaluate(
         let mine = (episodes as usize).saturating_sub(lane).div_ceil(lanes);
         let mut recorder = record
             .map(|r| Recorder::new(r.source, scenario, env_seed(seed, lane as u64), player_name));
-        let mut counts = OutcomeCounts::default();
+        let (mut counts, mut clicks) = (OutcomeCounts::default(), AttackClicks::default());
         for _ in 0..mine {
-            let outcome =
+            let episode =
                 play_episode_recorded(env, player.as_mut(), &agent_steps, recorder.as_mut())?;
-            counts.record(outcome);
+            counts.record(episode.outcome);
+            clicks += episode.clicks;
             progress.inc(1);
         }
         if let (Some(recorder), Some(to)) = (recorder, record) {
@@ -121,13 +160,15 @@ pub fn evaluate(
             ));
             recorder.save(&file).map_err(EvalError::Record)?;
         }
-        Ok::<_, EvalError>(counts)
+        Ok::<_, EvalError>((counts, clicks))
     });
-    let mut total = OutcomeCounts::default();
-    for c in counts {
-        total += c?;
+    let (mut total, mut all_clicks) = (OutcomeCounts::default(), AttackClicks::default());
+    for lane in counts {
+        let (counts, clicks) = lane?;
+        total += counts;
+        all_clicks += clicks;
     }
-    Ok(EvalRow::new(&scenario.name, player_name, total))
+    Ok(EvalRow::new(&scenario.name, player_name, total, all_clicks))
 }
 
 /// A player for each environment lane, from the lane's seed.
@@ -193,12 +234,19 @@ pub fn score_table(
     Ok(rows)
 }
 
-/// One whole episode; returns its outcome.
+/// What one whole episode came to.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlayedEpisode {
+    pub outcome: Outcome,
+    pub clicks: AttackClicks,
+}
+
+/// One whole episode.
 pub fn play_episode(
     env: &mut Env,
     player: &mut dyn Player,
     agent_steps: &AtomicU64,
-) -> Result<Outcome, ActionError> {
+) -> Result<PlayedEpisode, ActionError> {
     play_episode_recorded(env, player, agent_steps, None)
 }
 
@@ -208,10 +256,12 @@ pub fn play_episode_recorded(
     player: &mut dyn Player,
     agent_steps: &AtomicU64,
     mut recorder: Option<&mut Recorder>,
-) -> Result<Outcome, ActionError> {
+) -> Result<PlayedEpisode, ActionError> {
     let mut step = env.reset();
+    let mut clicks = AttackClicks::default();
     loop {
         let action = player.act(&step.observation);
+        clicks.count(&action, &step.observation);
         step = env.step(&action)?;
         if let Some(r) = recorder.as_deref_mut() {
             r.step(&action, step.reward);
@@ -221,7 +271,7 @@ pub fn play_episode_recorded(
             if let Some(r) = recorder {
                 r.finish(env, outcome);
             }
-            return Ok(outcome);
+            return Ok(PlayedEpisode { outcome, clicks });
         }
     }
 }
@@ -244,11 +294,14 @@ pub fn file_safe(name: &str) -> String {
 /// The score table as Markdown.
 pub fn markdown(rows: &[EvalRow]) -> String {
     let mut out = String::from(
-        "| scenario | player | episodes | wins | draws | losses | score |\n|---|---|---|---|---|---|---|\n",
+        "| scenario | player | episodes | wins | draws | losses | score | attack clicks on an enemy |\n|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
+        let on_enemy = r
+            .attack_on_enemy()
+            .map_or("–".into(), |share| format!("{share:.3}"));
         out += &format!(
-            "| {} | {} | {} | {} | {} | {} | {:.3} |\n",
+            "| {} | {} | {} | {} | {} | {} | {:.3} | {on_enemy} |\n",
             r.scenario, r.player, r.episodes, r.wins, r.draws, r.losses, r.score
         );
     }

@@ -48,8 +48,9 @@ def evaluate(
     screen_size: int | None = None,
 ) -> dict[str, Any]:
     """Plays ``episodes`` episodes and returns ``eval``'s score row: a dict of
-    ``scenario``, ``player``, ``episodes``, ``wins``, ``draws``, ``losses`` and ``score``
-    (``(wins + draws / 2) / episodes``).
+    ``scenario``, ``player``, ``episodes``, ``wins``, ``draws``, ``losses``, ``score``
+    (``(wins + draws / 2) / episodes``), ``attack_clicks`` (the player's attack_screen
+    clicks) and ``attack_clicks_on_enemy`` (those on a pixel showing an enemy).
 
     ``player`` is a scripted player's name (``"NA"``, ``"R"``, ``"RA"``, ``"AWN"``; the
     same numbers as ``skirmish eval --player ... --seed ...``, whatever ``threads``) or a

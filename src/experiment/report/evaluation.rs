@@ -43,12 +43,19 @@ pub(super) fn evaluation_section(plan: &Plan, name: &str) -> anyhow::Result<Stri
         "\n## Evaluation `{name}`\n\n{episodes} greedy episodes per model and scenario (seed {seed}); \
          score = (wins + draws / 2) / episodes.\n\n"
     );
-    let (header, rows, groups) = table.per_replicate(&jobs);
+    let (header, rows, groups) = table.per_replicate(&jobs, |r| Some(r.score));
     md += "### Scores per replicate\n\n";
     md += &markdown_table(&header, &rows);
     let tables = plan.out.join(TABLES_DIR);
     let replicates_csv = tables.join(format!("{name}-replicates.csv"));
     write_csv(&replicates_csv, &header, &rows)?;
+    let (header, clicks, _) = table.per_replicate(&jobs, EvalRow::attack_on_enemy);
+    md += "\n### Attack clicks on an enemy per replicate\n\n\
+           The share of the same episodes' attack_screen clicks on a pixel showing an enemy \
+           (– where a player made none, or its score was stored before clicks were counted).\n\n";
+    md += &markdown_table(&header, &clicks);
+    let clicks_csv = tables.join(format!("{name}-attack-on-enemy.csv"));
+    write_csv(&clicks_csv, &header, &clicks)?;
 
     let (header, rows, compare) = table.aggregate(&groups, &jobs);
     md += "\n### Mean and max over replicates\n\n";
@@ -65,8 +72,9 @@ pub(super) fn evaluation_section(plan: &Plan, name: &str) -> anyhow::Result<Stri
     }
     let _ = writeln!(
         md,
-        "\nCSV: [{0}]({0}), [{1}]({1})",
+        "\nCSV: [{0}]({0}), [{1}]({1}), [{2}]({2})",
         plan.relative(&replicates_csv),
+        plan.relative(&clicks_csv),
         plan.relative(&aggregate_csv)
     );
     Ok(md)
@@ -82,9 +90,16 @@ struct Cells<'a> {
 
 type Rows = Vec<Vec<String>>;
 
+/// What a table shows of a stored score row.
+type Reader = fn(&EvalRow) -> Option<f64>;
+
 impl<'a> Cells<'a> {
     fn score(&self, subject: &Subject, scenario: &str) -> Option<f64> {
-        stored(self.plan, subject, scenario, self.episodes, self.seed).map(|r| r.score)
+        self.value(subject, scenario, |r| Some(r.score))
+    }
+
+    fn value(&self, subject: &Subject, scenario: &str, read: Reader) -> Option<f64> {
+        stored(self.plan, subject, scenario, self.episodes, self.seed).and_then(|r| read(&r))
     }
 
     fn model_score(&self, model: &Path, scenario: &str) -> Option<f64> {
@@ -93,7 +108,11 @@ impl<'a> Cells<'a> {
 
     /// One row per model, then the scripted players (as the literature's tables have
     /// them); with the groups the models belong to.
-    fn per_replicate(&self, jobs: &[&EvaluateJob]) -> (Vec<String>, Rows, Vec<&'a Group>) {
+    fn per_replicate(
+        &self,
+        jobs: &[&EvaluateJob],
+        read: Reader,
+    ) -> (Vec<String>, Rows, Vec<&'a Group>) {
         let mut header = vec!["model".to_string()];
         header.extend(self.scenarios.iter().map(|s| scenario_label(s)));
         let mut rows = Vec::new();
@@ -114,7 +133,7 @@ impl<'a> Cells<'a> {
             row.extend(
                 self.scenarios
                     .iter()
-                    .map(|s| score(self.score(&job.subject, s))),
+                    .map(|s| score(self.value(&job.subject, s, read))),
             );
             rows.push(row);
         }
