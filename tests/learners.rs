@@ -65,7 +65,8 @@ fn eval_score(dir: &Path, last: bool, episodes: u32, seed: u64) -> f64 {
         .lines()
         .find(|l| l.contains(&dir))
         .expect("the model's row");
-    let score = row.trim_end_matches('|').rsplit('|').next().unwrap();
+    // | scenario | player | episodes | wins | draws | losses | score | on an enemy |
+    let score = row.split('|').nth(7).unwrap();
     score.trim().parse().unwrap()
 }
 
