@@ -71,7 +71,8 @@ fn clicks_of(dir: &Path, scenario: &str, episodes: u64) -> anyhow::Result<(u64, 
                 let lowest = values.iter().copied().fold(f32::INFINITY, f32::min);
                 let best_enemy = (enemies.iter().map(|&(x, y)| values[y * size + x]))
                     .fold(f32::NEG_INFINITY, f32::max);
-                let at = (action.screen as usize % size, action.screen as usize / size);
+                let point = action.screen_point(size);
+                let at = (point.x as usize, point.y as usize);
                 clicks.push(Click {
                     to_enemy: distance(at, &enemies).expect("an enemy is on screen"),
                     to_own: distance(at, &pixels_of(observation, PLAYER_SELF)),

@@ -44,10 +44,14 @@ impl ComponentAction {
         }
     }
 
+    /// The first point on an S x S screen.
+    pub fn screen_point(&self, size: usize) -> Point {
+        pixel_point(self.screen, size)
+    }
+
     /// The environment action on an S x S screen.
     pub fn to_action(&self, size: usize) -> Action {
-        let point = |pixel: u32| Point::new(pixel % size as u32, pixel / size as u32);
-        let (p, p2) = (point(self.screen), point(self.screen2));
+        let (p, p2) = (self.screen_point(size), pixel_point(self.screen2, size));
         match self.function_id() {
             FunctionId::NoOp => Action::no_op(),
             FunctionId::SelectArmy => Action::select_army(),
@@ -56,6 +60,10 @@ impl ComponentAction {
             FunctionId::MoveScreen => Action::move_screen(p),
         }
     }
+}
+
+fn pixel_point(pixel: u32, size: usize) -> Point {
+    Point::new(pixel % size as u32, pixel / size as u32)
 }
 
 /// The functions that point at the screen, in the order of their heads when each has one.

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::action::COMPONENTS;
 use super::policy::Decision;
-use crate::env::{FunctionId, Observation, Point};
+use crate::env::{FunctionId, Observation};
 use crate::sim::Outcome;
 
 /// One finished episode, as `metrics.csv` has it.
@@ -93,8 +93,7 @@ impl EpisodeTally {
             *sum += spread as f64;
         }
         if decision.action.function_id() == FunctionId::AttackScreen {
-            let pixel = decision.action.screen;
-            let point = Point::new(pixel % size as u32, pixel / size as u32);
+            let point = decision.action.screen_point(size);
             self.attacks += 1;
             self.attacks_on_enemy += u32::from(observation.shows_enemy_at(point));
         }
