@@ -3,7 +3,8 @@
 //! [`train`] first: it opens with the algorithm and names the function of each step.
 //!
 //! - [`action`]: action components, masks, screen heads.
-//! - [`network`]: the Q network; [`conv_kernel`]: its convolutions on the CPU.
+//! - [`network`]: the Q network; [`kernels`]: its convolutions, pooling and gradient
+//!   scaling on the CPU.
 //! - [`greedy`]: the greedy action, one rule for acting and for the target.
 //! - [`batch`]: tensors from states and transitions.
 //! - [`learner`]: targets, the three loss formulas, the optimizer step.
@@ -22,10 +23,10 @@ pub mod action;
 pub mod batch;
 mod checkpoint;
 pub mod config;
-pub mod conv_kernel;
 pub mod device;
 mod evaluation;
 pub mod greedy;
+pub mod kernels;
 mod lane;
 pub mod learner;
 pub mod learners;

@@ -3,15 +3,17 @@
 
 use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
 use burn::nn::conv::{Conv2d, Conv2dConfig};
-use burn::nn::pool::{MaxPool2d, MaxPool2dConfig};
 use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig, PaddingConfig2d};
 use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor};
 
 use super::action::{COMPONENTS, FUNCTION, screen_head_count};
 use super::config::NetworkConfig;
-use super::conv_kernel::conv_same;
 use super::greedy::QRow;
+use super::kernels::conv::conv_same;
+use super::kernels::gradient::scale_gradient;
+use super::kernels::norm::batch_norm;
+use super::kernels::pool::max_pool;
 use crate::env::{FunctionId, patch_position};
 
 /// Convolution, ReLU, batch norm (the order the reference network uses).
@@ -38,7 +40,7 @@ impl ConvUnit {
     }
 
     fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        self.norm.forward(convolve(&self.conv, x, true))
+        batch_norm(&self.norm, convolve(&self.conv, x, true))
     }
 }
 
@@ -47,7 +49,7 @@ impl ConvUnit {
 /// into patches: `InputSpec::patch`) is one matrix product per image, [F, C k k] weights
 /// times [C k k, pixels] inputs: on burn Flex several times faster than its convolution,
 /// whose backward builds per-pixel buffers, with the same parameters and sums. The
-/// others are "same" convolutions (`conv_kernel`).
+/// others are "same" convolutions (`kernels::conv`).
 fn convolve(conv: &Conv2d, x: Tensor<4>, apply_relu: bool) -> Tensor<4> {
     let pointwise = conv.stride == conv.kernel_size
         && conv.dilation == [1, 1]
@@ -82,10 +84,9 @@ impl ParallelBlock {
     }
 }
 
-/// Max-pool, flatten, dense layers with ReLU, then a linear output layer.
+/// Dense layers with ReLU over the pooled trunk, then a linear output layer.
 #[derive(Module, Debug)]
 pub struct DenseBranch {
-    pool: MaxPool2d,
     hidden: Vec<Linear>,
     output: Linear,
 }
@@ -103,14 +104,14 @@ impl DenseBranch {
             })
             .collect();
         Self {
-            pool: MaxPool2dConfig::new([config.pool, config.pool]).init(),
             hidden,
             output: LinearConfig::new(width, outputs).init(device),
         }
     }
 
-    fn forward(&self, x: Tensor<4>) -> Tensor<2> {
-        let mut h: Tensor<2> = self.pool.forward(x).flatten(1, 3);
+    /// `pooled`: `[batch, inputs]`.
+    fn forward(&self, pooled: Tensor<2>) -> Tensor<2> {
+        let mut h = pooled;
         for layer in &self.hidden {
             h = relu(layer.forward(h));
         }
@@ -227,13 +228,10 @@ pub struct QNetwork {
     function: DenseBranch,
     screen: ScreenBranch,
     screen2: ScreenBranch,
+    /// Max-pool kernel (and stride) before the dense branches, which share the pooling.
+    pool: usize,
     /// The input's patch side (`InputSpec::patch`).
     patch: usize,
-}
-
-/// Passes `x` forward unchanged and scales its gradient by `scale` on the way back.
-fn scale_gradient<const D: usize>(x: Tensor<D>, scale: f32) -> Tensor<D> {
-    x.clone() * scale + x.detach() * (1.0 - scale)
 }
 
 /// burn's random initialisers draw from a generator that may be global to the backend;
@@ -272,6 +270,7 @@ impl QNetwork {
             function: DenseBranch::new(pooled, config, FunctionId::ALL.len(), device),
             screen: ScreenBranch::new(width, channels, config, heads, device),
             screen2: ScreenBranch::new(width, channels, config, 1, device),
+            pool: config.pool,
             patch: config.patch(),
         }
     }
@@ -285,17 +284,21 @@ impl QNetwork {
         }
         // Gradient scaling where the branches split, so that the trunk's gradient does
         // not grow with the number of heads (1/sqrt 2 value vs. action, 1/N per component).
-        let value_input = scale_gradient(h.clone(), std::f32::consts::FRAC_1_SQRT_2);
-        let action_input = scale_gradient(h, std::f32::consts::FRAC_1_SQRT_2);
-        let per_component = |x: &Tensor<4>| scale_gradient(x.clone(), 1.0 / COMPONENTS as f32);
-        let value = self.value.forward(value_input);
+        // Pooling passes gradients on unscaled, so the dense branches share one pool.
+        let per_component = std::f32::consts::FRAC_1_SQRT_2 / COMPONENTS as f32;
+        let pooled: Tensor<2> = max_pool(h.clone(), self.pool).flatten(1, 3);
+        let screen_input = scale_gradient(h, per_component);
+        let value = self.value.forward(scale_gradient(
+            pooled.clone(),
+            std::f32::consts::FRAC_1_SQRT_2,
+        ));
         // Each head is its own dueling combination: Q = V + A - mean(A) over its outputs.
         let duel = |a: Tensor<3>| {
             let [batch, heads, outputs] = a.dims();
             let mean = a.clone().mean_dim(2);
             (value.clone().reshape([batch, 1, 1]) + a - mean).reshape([batch, heads * outputs])
         };
-        let function = self.function.forward(per_component(&action_input));
+        let function = self.function.forward(scale_gradient(pooled, per_component));
         let [batch, functions] = function.dims();
         let [.., coarse] = x.dims();
         QValues {
@@ -303,8 +306,8 @@ impl QNetwork {
             patch: self.patch,
             components: [
                 duel(function.reshape([batch, 1, functions])),
-                duel(self.screen.forward(per_component(&action_input), &x)),
-                duel(self.screen2.forward(per_component(&action_input), &x)),
+                duel(self.screen.forward(screen_input.clone(), &x)),
+                duel(self.screen2.forward(screen_input, &x)),
             ],
         }
     }
@@ -360,16 +363,6 @@ mod tests {
     use crate::agent::batch::state_batch;
     use crate::agent::config::{ConvBlock, TrainConfig};
     use crate::agent::test_support::{close, observed_states, scenario, tiny_input, values};
-
-    #[test]
-    fn gradient_scaling_passes_values_and_scales_gradients() {
-        let device = Device::flex().autodiff();
-        let x = Tensor::<1>::from_floats([1.0, -2.0, 3.0], &device).require_grad();
-        let y = scale_gradient(x.clone(), 0.25);
-        assert_eq!(values(y.clone().inner()), vec![1.0, -2.0, 3.0]);
-        let grads = (y * 2.0).sum().backward();
-        assert_eq!(values(x.grad(&grads).unwrap()), vec![0.5, 0.5, 0.5]);
-    }
 
     #[test]
     fn the_moving_average_moves_every_parameter_by_the_decay() {

@@ -1,11 +1,8 @@
-//! The network's "same" convolutions (stride 1, odd square kernels, bias, optionally
-//! ReLU) on burn Flex, forward and backward, as burn's backend extension
-//! (`#[backend_extension]`). Flex has no convolution backward of its own: burn's generic
-//! one builds per-pixel buffers and runs far below the machine's matrix speed at the
-//! sizes these networks use (docs/results.md, "Training speed"). Here each image is one
-//! im2col and one `gemm` product per pass, images in parallel, buffers reused per thread,
-//! and every sum in a fixed order, so results do not depend on the thread count. Other
-//! devices (wgpu) keep burn's own convolution: `conv_same` picks.
+//! "Same" convolutions (stride 1, odd square kernels, bias, optionally ReLU) on burn
+//! Flex, forward and backward. Flex has no convolution backward of its own: burn's
+//! generic one builds per-pixel buffers and runs far below the machine's matrix speed at
+//! the sizes these networks use. Here each image is one im2col and one `gemm` product per
+//! pass, images in parallel, buffers reused per thread.
 
 use std::cell::RefCell;
 
@@ -19,9 +16,12 @@ use burn::backend::tensor::FloatTensor;
 use burn::backend::{Backend, Flex, backend_extension};
 use burn::nn::PaddingConfig2d;
 use burn::nn::conv::Conv2d;
+use burn::tensor::Tensor;
 use burn::tensor::activation::relu;
-use burn::tensor::{Device, Tensor, TensorData};
+
 use rayon::prelude::*;
+
+use super::{dims, flex_tensor, floats, on_flex};
 
 /// Convolutions this crate computes itself on CPU backends.
 #[backend_extension(Flex, Autodiff)]
@@ -48,7 +48,7 @@ pub(crate) fn conv_same(conv: &Conv2d, x: Tensor<4>, apply_relu: bool) -> Tensor
         && conv.kernel_size[0] == conv.kernel_size[1]
         && conv.kernel_size[0] % 2 == 1;
     match bias {
-        Some(bias) if supported && x.device().inner() == Device::flex() => {
+        Some(bias) if supported && on_flex(&x) => {
             let y = <burn::backend::Dispatch as ConvKernels>::conv_same(
                 x.into_dispatch(),
                 conv.weight.val().into_dispatch(),
@@ -136,23 +136,37 @@ impl Shape {
     }
 
     /// cols `[C K K, H W]` of one image `[C, H, W]`, zero where the kernel overhangs.
+    /// A tap's row is its channel shifted by (ky - K/2) rows and (kx - K/2) columns: one
+    /// copy of the whole shifted span (a copy per image row would be thousands of short
+    /// `memcpy` calls), then the columns that wrapped across a row's end set to zero.
     fn im2col(&self, image: &[f32], cols: &mut [f32]) {
         let (h, w, k) = (self.height, self.width, self.kernel);
-        let pad = k / 2;
-        for (tap, rows) in cols.chunks_mut(h * w).enumerate() {
+        let (hw, pad) = (h * w, k / 2);
+        for (tap, out) in cols.chunks_mut(hw).enumerate() {
             let (c, ky, kx) = (tap / (k * k), tap / k % k, tap % k);
+            // Output rows oy_lo..oy_hi read image rows; columns lo..hi read image columns.
+            let oy_lo = pad.saturating_sub(ky).min(h);
+            let oy_hi = (h + pad).saturating_sub(ky).min(h).max(oy_lo);
             let lo = pad.saturating_sub(kx).min(w);
             let hi = (w + pad).saturating_sub(kx).min(w).max(lo);
-            for (oy, row) in rows.chunks_mut(w).enumerate() {
-                let iy = oy + ky;
-                if iy < pad || iy - pad >= h || lo == hi {
-                    row.fill(0.0);
-                    continue;
+            if lo == hi || oy_lo == oy_hi {
+                out.fill(0.0);
+                continue;
+            }
+            out[..oy_lo * w].fill(0.0);
+            out[oy_hi * w..].fill(0.0);
+            let plane = &image[c * hw..][..hw];
+            let shift = (ky * w + kx) as isize - (pad * w + pad) as isize;
+            // Clipped to the plane; what the clip leaves out lies in the zeroed columns.
+            let start = (oy_lo * w).max((-shift).max(0) as usize);
+            let end = (oy_hi * w).min((hw as isize - shift) as usize);
+            let from = (start as isize + shift) as usize;
+            out[start..end].copy_from_slice(&plane[from..from + end - start]);
+            // Column by column: a few strided stores, not two short fills per row.
+            for column in (0..lo).chain(hi..w) {
+                for oy in oy_lo..oy_hi {
+                    out[oy * w + column] = 0.0;
                 }
-                let src = c * h * w + (iy - pad) * w + lo + kx - pad;
-                row[..lo].fill(0.0);
-                row[hi..].fill(0.0);
-                row[lo..hi].copy_from_slice(&image[src..src + hi - lo]);
             }
         }
     }
@@ -315,30 +329,6 @@ fn backward(
     (dx, dw, db)
 }
 
-/// A tensor's values in row-major order, copied only if they are not already.
-struct Floats(FlexTensor);
-
-impl std::ops::Deref for Floats {
-    type Target = [f32];
-
-    fn deref(&self) -> &[f32] {
-        self.0.as_slice().expect("contiguous f32 values")
-    }
-}
-
-fn floats(tensor: &FlexTensor) -> Floats {
-    Floats(tensor.to_contiguous())
-}
-
-fn flex_tensor(values: Vec<f32>, shape: impl Into<burn::tensor::Shape>) -> FlexTensor {
-    FlexTensor::from_data(TensorData::new(values, shape))
-}
-
-fn dims(tensor: &FlexTensor) -> Vec<usize> {
-    use burn::backend::TensorMetadata;
-    tensor.shape().to_vec()
-}
-
 impl ConvKernels for Flex {
     fn conv_same(
         x: FlexTensor,
@@ -423,22 +413,13 @@ impl<C: CheckpointStrategy> ConvKernels for Autodiff<Flex, C> {
 
 #[cfg(test)]
 mod tests {
-    use burn::tensor::Tensor;
     use burn::tensor::module::conv2d;
     use burn::tensor::ops::ConvOptions;
+    use burn::tensor::{Device, Tensor};
 
     use super::*;
+    use crate::agent::kernels::{assert_near, on_threads, random};
     use crate::agent::test_support::values;
-
-    /// A tensor of values uniform in -1..1 from a generator of its own (burn's may be
-    /// shared by tests running at once).
-    fn random(shape: [usize; 4], seed: u64, device: &Device) -> Tensor<4> {
-        use rand::{RngExt, SeedableRng};
-        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed);
-        let n = shape.iter().product();
-        let values: Vec<f32> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
-        Tensor::from_data(TensorData::new(values, shape), device)
-    }
 
     /// `(x, w, b)`, tracked by autodiff.
     fn operands(shape: Shape, seed: u64) -> [Tensor<4>; 3] {
@@ -528,20 +509,11 @@ mod tests {
             for apply_relu in [false, true] {
                 let expected = run(shape(dims), apply_relu, burns);
                 let got = run(shape(dims), apply_relu, ours);
-                let parts = ["y", "dx", "dw", "db"]
+                for (part, (e, g)) in ["y", "dx", "dw", "db"]
                     .iter()
-                    .zip(expected.iter().zip(&got));
-                for (part, (e, g)) in parts {
-                    assert_eq!(e.len(), g.len());
-                    // Sums of hundreds of terms differ in their last bits with the order
-                    // of summation: the tolerance is relative to the part's scale.
-                    let scale = e.iter().fold(1.0f32, |m, v| m.max(v.abs()));
-                    for (i, (a, b)) in e.iter().zip(g).enumerate() {
-                        assert!(
-                            (a - b).abs() <= 1e-5 * scale,
-                            "{dims:?} relu {apply_relu}: {part}[{i}] {b} against burn's {a} (scale {scale})"
-                        );
-                    }
+                    .zip(expected.iter().zip(&got))
+                {
+                    assert_near(e, g, &format!("{dims:?} relu {apply_relu}: {part}"));
                 }
             }
         }
@@ -550,13 +522,7 @@ mod tests {
     #[test]
     fn results_do_not_depend_on_the_thread_count() {
         let dims = shape((6, 5, 9, 9, 4, 3));
-        let on = |threads| {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            pool.install(|| run(dims, true, ours))
-        };
+        let on = |threads| on_threads(threads, || run(dims, true, ours));
         let one = on(1);
         assert_eq!(one, on(2));
         assert_eq!(one, on(3));
