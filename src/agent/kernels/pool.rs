@@ -1,7 +1,7 @@
 //! Max-pooling over non-overlapping k x k windows (stride k, no padding, the last
 //! incomplete row and column of windows dropped), as burn's `MaxPool2d` with its default
 //! stride. Flex's own goes through its 3-d pool with 64-bit indices and parallel tasks,
-//! which at these sizes costs more than the convolutions beside it.
+//! which at these sizes took 9-15% of a training step (docs/results.md).
 
 use burn::backend::autodiff::Autodiff;
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
@@ -35,6 +35,9 @@ pub(crate) fn max_pool(x: Tensor<4>, kernel: usize) -> Tensor<4> {
 fn pooled(x: &[f32], [b, c, h, w]: [usize; 4], k: usize) -> Vec<f32> {
     let (oh, ow) = (h / k, w / k);
     let mut values = vec![f32::NEG_INFINITY; b * c * oh * ow];
+    if values.is_empty() {
+        return values;
+    }
     for (plane, out) in values.chunks_mut(oh * ow).enumerate() {
         let image = &x[plane * h * w..][..h * w];
         for (oy, row) in out.chunks_mut(ow).enumerate() {
