@@ -107,28 +107,29 @@ fn per_plane<T: Send>(x: &[f32], hw: usize, f: impl Fn(usize, &[f32]) -> T + Syn
     x.par_chunks(hw).enumerate().map(|(p, v)| f(p, v)).collect()
 }
 
-/// Adds each plane's share into its channel, in plane order.
-fn per_channel(shares: &[f64], c: usize, n: usize) -> Vec<f64> {
+/// Each channel's sum of its planes' shares, added in plane order.
+fn channel_sums(shares: &[f64], c: usize) -> Vec<f64> {
     let mut sums = vec![0.0f64; c];
     for (plane, share) in shares.iter().enumerate() {
         sums[plane % c] += share;
     }
-    sums.iter().map(|s| s / n as f64).collect()
+    sums
 }
 
 /// Per channel, the mean and biased variance over batch and pixels.
 fn statistics(x: &[f32], [b, c, hw]: [usize; 3]) -> (Vec<f32>, Vec<f32>) {
-    let n = b * hw;
-    let sums = per_plane(x, hw, |_, v| lane_sum(hw, |i| v[i]));
-    let mean: Vec<f32> = per_channel(&sums, c, n).iter().map(|&m| m as f32).collect();
-    let squares = per_plane(x, hw, |p, v| {
+    let n = (b * hw) as f64;
+    let means = |shares: &[f64]| -> Vec<f32> {
+        channel_sums(shares, c)
+            .iter()
+            .map(|s| (s / n) as f32)
+            .collect()
+    };
+    let mean = means(&per_plane(x, hw, |_, v| lane_sum(hw, |i| v[i])));
+    let var = means(&per_plane(x, hw, |p, v| {
         let m = mean[p % c];
         lane_sum(hw, |i| (v[i] - m) * (v[i] - m))
-    });
-    let var = per_channel(&squares, c, n)
-        .iter()
-        .map(|&v| v as f32)
-        .collect();
+    }));
     (mean, var)
 }
 
@@ -165,27 +166,28 @@ fn backward(
     (mean, var): (&[f32], &[f32]),
     eps: f64,
 ) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
-    let n = b * hw;
+    let n = (b * hw) as f64;
     let inv_std: Vec<f32> = var.iter().map(|v| 1.0 / (v + eps as f32).sqrt()).collect();
     let g_sums = per_plane(g, hw, |_, d| lane_sum(hw, |i| d[i]));
     let gx_sums = per_plane(g, hw, |p, d| {
         let (v, ch) = (&x[p * hw..][..hw], p % c);
         lane_sum(hw, |i| d[i] * (v[i] - mean[ch])) * inv_std[ch] as f64
     });
-    // Means of g and of g x-hat; dbeta and dgamma are their sums.
-    let (mean_g, mean_gx) = (per_channel(&g_sums, c, n), per_channel(&gx_sums, c, n));
+    // dbeta and dgamma, the sums of g and of g x-hat; the input gradient takes their means.
+    let (dbeta, dgamma) = (channel_sums(&g_sums, c), channel_sums(&gx_sums, c));
     let mut dx = vec![0.0f32; x.len()];
     dx.par_chunks_mut(hw).enumerate().for_each(|(p, out)| {
         let ch = p % c;
         let (v, d) = (&x[p * hw..][..hw], &g[p * hw..][..hw]);
-        let (m, inv, mg, mgx) = (mean[ch], inv_std[ch], mean_g[ch] as f32, mean_gx[ch] as f32);
+        let (mg, mgx) = ((dbeta[ch] / n) as f32, (dgamma[ch] / n) as f32);
+        let (m, inv) = (mean[ch], inv_std[ch]);
         let scale = gamma[ch] * inv;
         for i in 0..hw {
             out[i] = scale * ((d[i] - mg) - (v[i] - m) * inv * mgx);
         }
     });
-    let sums = |means: Vec<f64>| means.iter().map(|m| (m * n as f64) as f32).collect();
-    (dx, sums(mean_gx), sums(mean_g))
+    let to_f32 = |sums: Vec<f64>| sums.into_iter().map(|s| s as f32).collect();
+    (dx, to_f32(dgamma), to_f32(dbeta))
 }
 
 impl NormKernels for Flex {
